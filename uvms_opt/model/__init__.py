@@ -1,0 +1,21 @@
+"""The physical model of the UVMS: parameters, kinematics, dynamics, actuation, currents."""
+
+from .currents import ConstantCurrent, CurrentModel, NoCurrent, SinusoidalCurrent, paper_current
+from .parameters import UVMSParameters, load_parameters
+from .thrusters import ThrusterModel, thruster_matrix
+from .uvms import ModelOptions, UVMSModel, load_model
+
+__all__ = [
+    "ConstantCurrent",
+    "CurrentModel",
+    "ModelOptions",
+    "NoCurrent",
+    "SinusoidalCurrent",
+    "ThrusterModel",
+    "UVMSModel",
+    "UVMSParameters",
+    "load_model",
+    "load_parameters",
+    "paper_current",
+    "thruster_matrix",
+]

@@ -1,0 +1,91 @@
+"""Ocean-current models: velocity and acceleration of the current in NED.
+
+Currents are irrotational; each model returns the linear velocity (3,) [m/s]
+and acceleration (3,) [m/s²] in NED at time t [s].
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ..exceptions import DimensionError
+
+__all__ = ["ConstantCurrent", "CurrentModel", "NoCurrent", "SinusoidalCurrent", "paper_current"]
+
+
+def _vec3(x: object, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != (3,):
+        raise DimensionError(name, (3,), a.shape)
+    return a
+
+
+class CurrentModel(ABC):
+    """A current velocity field, uniform in space."""
+
+    @abstractmethod
+    def velocity(self, t: float) -> np.ndarray:
+        """Current velocity in NED at time t, shape (3,) [m/s]."""
+
+    @abstractmethod
+    def acceleration(self, t: float) -> np.ndarray:
+        """Its time derivative, shape (3,) [m/s²]."""
+
+
+class NoCurrent(CurrentModel):
+    """Still water."""
+
+    def velocity(self, t: float) -> np.ndarray:  # noqa: D102
+        return np.zeros(3)
+
+    def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
+        return np.zeros(3)
+
+
+class ConstantCurrent(CurrentModel):
+    """A constant current ``v_c`` [m/s] in NED."""
+
+    def __init__(self, v_c: object) -> None:
+        self.v_c = _vec3(v_c, "v_c")
+
+    def velocity(self, t: float) -> np.ndarray:  # noqa: D102
+        return self.v_c.copy()
+
+    def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
+        return np.zeros(3)
+
+
+class SinusoidalCurrent(CurrentModel):
+    """``v_c,i(t) = mean_i + amplitude_i cos(omega_i t)`` per NED axis.
+
+    Parameters
+    ----------
+    mean, amplitude
+        [m/s], shape (3,).
+    omega
+        Angular frequencies [rad/s], shape (3,).
+    """
+
+    def __init__(self, mean: object, amplitude: object, omega: object) -> None:
+        self.mean = _vec3(mean, "mean")
+        self.amplitude = _vec3(amplitude, "amplitude")
+        self.omega = _vec3(omega, "omega")
+
+    def velocity(self, t: float) -> np.ndarray:  # noqa: D102
+        return self.mean + self.amplitude * np.cos(self.omega * t)
+
+    def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
+        return -self.amplitude * self.omega * np.sin(self.omega * t)
+
+
+def paper_current() -> SinusoidalCurrent:
+    """The time-varying current of (38).
+
+    ``ν_c = [0.15 + 0.1 cos 0.3t, 0.05 cos 0.1πt, 0.1 cos 0.2t]`` m/s in NED.
+    """
+    return SinusoidalCurrent(
+        mean=(0.15, 0.0, 0.0), amplitude=(0.1, 0.05, 0.1), omega=(0.3, 0.1 * math.pi, 0.2)
+    )
