@@ -44,7 +44,7 @@ def test_kinetic_energy_conserved_without_dissipation(model, rng):
     e0 = conservative.kinetic_energy(xi, zeta)
     tau = np.zeros(9)
     t = 0.0
-    for _ in range(int(round(10.0 / DEFAULT_STEP))):
+    for _ in range(round(10.0 / DEFAULT_STEP)):
         xi, zeta = rk4_step(conservative, t, xi, zeta, tau, DEFAULT_STEP)
         t += DEFAULT_STEP
     drift = abs(conservative.kinetic_energy(xi, zeta) - e0) / e0

@@ -38,8 +38,9 @@ def test_jacobian_matches_finite_differences(model, rng, trial):
 def test_state_transform_inverts(model, rng):
     for _ in range(10):
         xi, zeta = random_state(rng)
-        np.testing.assert_allclose(model.state_transform(xi) @ model.xi_dot(xi, zeta), zeta,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            model.state_transform(xi) @ model.xi_dot(xi, zeta), zeta, atol=1e-12
+        )
 
 
 def test_task_jacobian_maps_to_euler_and_joint_rates(model, rng):

@@ -42,8 +42,9 @@ def test_attitude_error_is_twice_the_quaternion_vector(rng):
 
 def test_euler_rate_transform_inverse():
     for phi, theta in [(0.1, 0.2), (-1.0, 1.2), (2.0, -0.7)]:
-        np.testing.assert_allclose(rot.tzyx(phi, theta) @ rot.tzyx_inverse(phi, theta), np.eye(3),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            rot.tzyx(phi, theta) @ rot.tzyx_inverse(phi, theta), np.eye(3), atol=1e-12
+        )
 
 
 def test_skew_is_cross_product(rng):

@@ -26,21 +26,30 @@ from numba import njit
 from .hydrodynamics import link_drag, vehicle_damping
 from .kinematics import relative_poses
 from .rotations import rzyx
-from .spatial import cross3, cross_force, motion_transform, mtv3, mv3, mv6
+from .spatial import (
+    congruence6,
+    cross3,
+    cross_force,
+    mm3,
+    motion_transform,
+    mtv3,
+    mtv6,
+    mv3,
+    mv6,
+)
 
 __all__ = ["forward_dynamics", "inverse_dynamics", "mass_matrix"]
 
 
 @njit(cache=True)
-def inverse_dynamics(
+def _newton_euler(
     xi: np.ndarray,
     zeta: np.ndarray,
     zeta_dot: np.ndarray,
     v_c: np.ndarray,
     v_c_dot: np.ndarray,
-    mount_rotation: np.ndarray,
-    mount_position: np.ndarray,
-    dh: np.ndarray,
+    rel_r: np.ndarray,
+    rel_p: np.ndarray,
     I_rb: np.ndarray,
     I_a: np.ndarray,
     restoring: np.ndarray,
@@ -50,15 +59,9 @@ def inverse_dynamics(
     rho: float,
     strips: int,
 ) -> np.ndarray:
-    """Generalized force τ (6+n,) that produces ζ̇ at (ξ, ζ) in the current v_c (NED).
-
-    ``v_c`` and ``v_c_dot`` are the current's velocity [m/s] and acceleration
-    [m/s²] in NED, shape (3,).
-    """
-    q = xi[6:]
-    n = q.shape[0]
+    """Newton–Euler pass on precomputed relative poses (see :func:`inverse_dynamics`)."""
+    n = xi.shape[0] - 6
     nb = n + 1
-    rel_r, rel_p = relative_poses(q, mount_rotation, mount_position, dh)
     twist = np.empty((nb, 6))
     accel = np.empty((nb, 6))
     rot = np.empty((nb, 3, 3))
@@ -85,7 +88,7 @@ def inverse_dynamics(
         twist[k, 3:] = w
         accel[k, :3] = a
         accel[k, 3:] = al
-        rot[k] = rot[k - 1] @ r
+        rot[k] = mm3(rot[k - 1], r)
 
     wrench = np.empty((nb, 6))
     for b in range(nb):
@@ -121,6 +124,65 @@ def inverse_dynamics(
 
 
 @njit(cache=True)
+def inverse_dynamics(
+    xi: np.ndarray,
+    zeta: np.ndarray,
+    zeta_dot: np.ndarray,
+    v_c: np.ndarray,
+    v_c_dot: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> np.ndarray:
+    """Generalized force τ (6+n,) that produces ζ̇ at (ξ, ζ) in the current v_c (NED).
+
+    ``v_c`` and ``v_c_dot`` are the current's velocity [m/s] and acceleration
+    [m/s²] in NED, shape (3,).
+    """
+    rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
+    return _newton_euler(
+        xi, zeta, zeta_dot, v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
+        D_quadratic, D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _composite_inertia(rel_r: np.ndarray, rel_p: np.ndarray, I_total: np.ndarray) -> np.ndarray:
+    """Composite rigid-body algorithm on precomputed relative poses."""
+    nb = rel_r.shape[0]  # n + 1 rows: bodies 1..n, then {E}
+    n = nb - 1
+    x = np.empty((nb, 6, 6))
+    composite = I_total.copy()
+    for k in range(1, nb):
+        x[k] = motion_transform(rel_r[k - 1], rel_p[k - 1])
+    for k in range(nb - 1, 0, -1):
+        composite[k - 1] += congruence6(x[k], composite[k])
+    m = np.zeros((6 + n, 6 + n))
+    m[:6, :6] = composite[0]
+    for k in range(1, nb):
+        f = composite[k][:, 5].copy()
+        m[5 + k, 5 + k] = f[5]
+        j = k
+        while j > 1:
+            f = mtv6(x[j], f)
+            j -= 1
+            m[5 + k, 5 + j] = f[5]
+            m[5 + j, 5 + k] = f[5]
+        f = mtv6(x[1], f)
+        m[5 + k, :6] = f
+        m[:6, 5 + k] = f
+    return m
+
+
+@njit(cache=True)
 def mass_matrix(
     xi: np.ndarray,
     mount_rotation: np.ndarray,
@@ -129,31 +191,8 @@ def mass_matrix(
     I_total: np.ndarray,
 ) -> np.ndarray:
     """M(ξ) (6+n, 6+n), rigid and added mass, by the composite rigid-body algorithm."""
-    q = xi[6:]
-    n = q.shape[0]
-    nb = n + 1
-    rel_r, rel_p = relative_poses(q, mount_rotation, mount_position, dh)
-    x = np.empty((nb, 6, 6))
-    composite = I_total.copy()
-    for k in range(1, nb):
-        x[k] = motion_transform(rel_r[k - 1], rel_p[k - 1])
-    for k in range(nb - 1, 0, -1):
-        composite[k - 1] += x[k].T @ composite[k] @ x[k]
-    m = np.zeros((6 + n, 6 + n))
-    m[:6, :6] = composite[0]
-    for k in range(1, nb):
-        f = composite[k][:, 5].copy()
-        m[5 + k, 5 + k] = f[5]
-        j = k
-        while j > 1:
-            f = x[j].T @ f
-            j -= 1
-            m[5 + k, 5 + j] = f[5]
-            m[5 + j, 5 + k] = f[5]
-        f = x[1].T @ f
-        m[5 + k, :6] = f
-        m[:6, 5 + k] = f
-    return m
+    rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
+    return _composite_inertia(rel_r, rel_p, I_total)
 
 
 @njit(cache=True)
@@ -176,9 +215,10 @@ def forward_dynamics(
     strips: int,
 ) -> np.ndarray:
     """ζ̇ (6+n,) from ``M ζ̇ = τ − n(ξ, ζ)``; arguments as in :func:`inverse_dynamics`."""
-    bias = inverse_dynamics(
-        xi, zeta, np.zeros_like(zeta), v_c, v_c_dot, mount_rotation, mount_position, dh,
-        I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
+    bias = _newton_euler(
+        xi, zeta, np.zeros_like(zeta), v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
+        D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
-    m = mass_matrix(xi, mount_rotation, mount_position, dh, I_rb + I_a)
+    m = _composite_inertia(rel_r, rel_p, I_rb + I_a)
     return np.linalg.solve(m, tau - bias)

@@ -30,9 +30,7 @@ def state_derivative(
     current: CurrentModel,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(ξ̇, ζ̇) at time t [s] for generalized force τ (6+n,) in ``current``."""
-    zeta_dot = model.forward_dynamics(
-        xi, zeta, tau, current.velocity(t), current.acceleration(t)
-    )
+    zeta_dot = model.forward_dynamics(xi, zeta, tau, current.velocity(t), current.acceleration(t))
     return model.xi_dot(xi, zeta), zeta_dot
 
 

@@ -19,8 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .rotations import rx, rz, rzyx, tzyx, tzyx_inverse
-from .spatial import cross3
+from .rotations import rzyx, tzyx, tzyx_inverse
+from .spatial import cross3, mm3, mv3
 
 __all__ = [
     "end_effector_jacobian",
@@ -55,11 +55,17 @@ def relative_poses(
     for k in range(n + 1):
         alpha, a, d = dh[k, 0], dh[k, 1], dh[k, 2]
         theta = q[k] if k < n else 0.0
-        r = rx(alpha) @ rz(theta)
-        p = np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        ct, st = math.cos(theta), math.sin(theta)
+        r = np.empty((3, 3))  # Rx(α) Rz(θ)
+        r[0, 0], r[0, 1], r[0, 2] = ct, -st, 0.0
+        r[1, 0], r[1, 1], r[1, 2] = ca * st, ca * ct, -sa
+        r[2, 0], r[2, 1], r[2, 2] = sa * st, sa * ct, ca
+        p = np.empty(3)
+        p[0], p[1], p[2] = a, -sa * d, ca * d
         if k == 0:
-            r = mount_rotation @ r
-            p = mount_position + mount_rotation @ p
+            r = mm3(mount_rotation, r)
+            p = mount_position + mv3(mount_rotation, p)
         rotations[k] = r
         positions[k] = p
     return rotations, positions
@@ -86,8 +92,8 @@ def frame_poses(
     rotations[0] = rzyx(xi[3], xi[4], xi[5])
     positions[0] = xi[:3]
     for k in range(n + 1):
-        positions[k + 1] = positions[k] + rotations[k] @ rel_p[k]
-        rotations[k + 1] = rotations[k] @ rel_r[k]
+        positions[k + 1] = positions[k] + mv3(rotations[k], rel_p[k])
+        rotations[k + 1] = mm3(rotations[k], rel_r[k])
     return rotations, positions
 
 

@@ -34,7 +34,11 @@ def link_rigid_inertia(link: LinkParameters) -> np.ndarray:
 
 
 def link_added_mass(link: LinkParameters, rho: float) -> np.ndarray:
-    """Added mass (6, 6) at the frame origin: diag(0.1ρV, ρV, ρV, 0, ρVl²/12, ρVl²/12) at the middle."""
+    """Added mass (6, 6) at the frame origin.
+
+    ``diag(0.1ρV, ρV, ρV, 0, ρVl²/12, ρVl²/12)`` about the link's middle, moved
+    to the origin; V = π r² l (SPEC §3).
+    """
     mv = rho * link_volume(link)
     l2 = link.length**2
     m_c = np.diag([0.1 * mv, mv, mv, 0.0, mv * l2 / 12.0, mv * l2 / 12.0])

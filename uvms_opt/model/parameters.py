@@ -397,9 +397,7 @@ class UVMSParameters:
 
     def without_arm(self) -> UVMSParameters:
         """The vehicle alone: a copy with no joints, links or payload."""
-        m = replace(
-            self.manipulator, joints=(), links=(), initial_q=np.zeros(0)
-        )
+        m = replace(self.manipulator, joints=(), links=(), initial_q=np.zeros(0))
         return replace(self, manipulator=m, payload=PayloadParameters())
 
     # ------------------------------------------------------------------ summary
@@ -443,7 +441,8 @@ def _parse_vehicle(d: Mapping[str, Any]) -> VehicleParameters:
     eig = np.linalg.eigvalsh(0.5 * (added_mass_matrix(added) + added_mass_matrix(added).T))
     if eig.min() < 0.0:
         raise ParameterError(
-            f"{p}.added_mass", f"M_A must be positive semidefinite, least eigenvalue {eig.min():.3g}"
+            f"{p}.added_mass",
+            f"M_A must be positive semidefinite, least eigenvalue {eig.min():.3g}",
         )
     return vehicle
 

@@ -17,39 +17,11 @@ from .rotations import skew
 __all__ = ["motion_transform", "spatial_inertia_at", "transform_inertia"]
 
 
-@njit(cache=True)
-def motion_transform(r: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Motion transform X (6, 6) from parent to child coordinates for the child pose (R, p)."""
-    x = np.zeros((6, 6))
-    rt = r.T
-    x[:3, :3] = rt
-    x[3:, 3:] = rt
-    x[:3, 3:] = -rt @ skew(p)
-    return x
-
-
-@njit(cache=True)
-def transform_inertia(inertia: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Xᵀ I X: a child's spatial inertia (6, 6) expressed in the parent frame."""
-    return x.T @ inertia @ x
-
-
-def spatial_inertia_at(inertia_c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Move a 6×6 inertia from a point r to the frame origin: H(r)ᵀ M_c H(r).
-
-    ``H(r) = [[I, S(r)ᵀ], [0, I]]`` maps the origin's twist to the twist at r
-    (Fossen's parallel-axis transform). ``r`` [m], shape (3,); returns (6, 6).
-    """
-    h = np.eye(6)
-    h[:3, 3:] = skew(np.asarray(r, dtype=float)).T
-    return h.T @ np.asarray(inertia_c, dtype=float) @ h
-
-
 # ---------------------------------------------------------------- small kernels
 # Loops instead of ``@`` keep numba away from BLAS calls on 3- and 6-vectors.
 @njit(cache=True, inline="always")
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors."""
+    """A × b for 3-vectors."""
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
@@ -72,6 +44,48 @@ def mtv3(r: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.empty(3)
     for i in range(3):
         out[i] = r[0, i] * v[0] + r[1, i] * v[1] + r[2, i] * v[2]
+    return out
+
+
+@njit(cache=True, inline="always")
+def mm3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A B for (3, 3) matrices."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+    return out
+
+
+@njit(cache=True, inline="always")
+def mtv6(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Mᵀ v for M (6, 6), v (6,)."""
+    out = np.zeros(6)
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += m[j, i] * v[j]
+        out[i] = s
+    return out
+
+
+@njit(cache=True)
+def congruence6(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Xᵀ M X for (6, 6) matrices."""
+    mx = np.zeros((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += m[i, k] * x[k, j]
+            mx[i, j] = s
+    out = np.zeros((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += x[k, i] * mx[k, j]
+            out[i, j] = s
     return out
 
 
@@ -100,3 +114,31 @@ def cross_force(twist: np.ndarray, momentum: np.ndarray) -> np.ndarray:
     out[:3] = cross3(w, p)
     out[3:] = cross3(v, p) + cross3(w, l)
     return out
+
+
+@njit(cache=True)
+def motion_transform(r: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Motion transform X (6, 6) from parent to child coordinates for the child pose (R, p)."""
+    x = np.zeros((6, 6))
+    rt = r.T
+    x[:3, :3] = rt
+    x[3:, 3:] = rt
+    x[:3, 3:] = -mm3(rt, skew(p))
+    return x
+
+
+@njit(cache=True)
+def transform_inertia(inertia: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Xᵀ I X: a child's spatial inertia (6, 6) expressed in the parent frame."""
+    return x.T @ inertia @ x
+
+
+def spatial_inertia_at(inertia_c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Move a 6×6 inertia from a point r to the frame origin: H(r)ᵀ M_c H(r).
+
+    ``H(r) = [[I, S(r)ᵀ], [0, I]]`` maps the origin's twist to the twist at r
+    (Fossen's parallel-axis transform). ``r`` [m], shape (3,); returns (6, 6).
+    """
+    h = np.eye(6)
+    h[:3, 3:] = skew(np.asarray(r, dtype=float)).T
+    return h.T @ np.asarray(inertia_c, dtype=float) @ h

@@ -74,7 +74,7 @@ def _pack(params: UVMSParameters, options: ModelOptions) -> _Arrays:
     mount_rotation = rzyx(float(m.base_rpy[0]), float(m.base_rpy[1]), float(m.base_rpy[2]))
     mount_position = np.array(m.base_position, dtype=float)
     # Pose of {E} in the last body; constant because {E} has no joint.
-    rel_r, rel_p = kinematics.relative_poses(np.zeros(n), mount_rotation, mount_position, dh)
+    _, rel_p = kinematics.relative_poses(np.zeros(n), mount_rotation, mount_position, dh)
     p_ee = rel_p[n]
 
     I_rb = np.zeros((n + 1, 6, 6))

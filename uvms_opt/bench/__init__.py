@@ -1,0 +1,5 @@
+"""Benchmark utilities: machine description and per-call timing."""
+
+from .timing import Timing, machine_info, pin_to_one_core, time_callable
+
+__all__ = ["Timing", "machine_info", "pin_to_one_core", "time_callable"]
