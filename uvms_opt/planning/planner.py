@@ -1,0 +1,265 @@
+"""The closed-loop inverse-kinematics planner of SPEC §6 and its typed result.
+
+The planner runs on the *planned* state, independent of measurements: at each
+period Δt it forms the task targets from the forward kinematics of ξ_d, resolves
+ζ_d in closed form, and integrates ``ξ̇_d = J_ξ^{-1}(ξ_d) ζ_d`` over the period
+(RK4, ζ_d held). The result hands the controller ξ_d, ζ_d and ζ̇_d.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from ..exceptions import ParameterError
+from ..model.kinematics import state_transform_inverse
+from ..model.rotations import attitude_error
+from ..model.uvms import UVMSModel
+from .closed_form import ClosedFormResolver, Variant, paper_motion_distribution
+from .config import PlannerConfig
+from .schedules import AlphaSchedule
+from .tasks import (
+    Configuration,
+    CoordinationTask,
+    EndEffectorTask,
+    SelfMotionTask,
+    coordination_matrix,
+)
+from .trajectories import Trajectory, paper_circle, paper_line
+
+__all__ = ["ClosedLoopPlanner", "Plan", "build_planner", "integrate_configuration"]
+
+COORDINATES = ("x", "y", "z", "phi", "theta", "psi", "q1", "q2", "q3")
+"""Names of the generalized coordinates, in order."""
+
+_MAX_SPEED = 50.0  # ||ζ_d|| beyond which a plan is declared diverged
+_MAX_PITCH = np.radians(80.0)  # J_ξ is singular at ±90°
+
+
+@njit(cache=True)
+def integrate_configuration(xi: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
+    """ξ after ``dt`` [s] with ζ held: RK4 on ``ξ̇ = J_ξ^{-1}(ξ) ζ``, shape (6+n,)."""
+    k1 = state_transform_inverse(xi) @ zeta
+    k2 = state_transform_inverse(xi + 0.5 * dt * k1) @ zeta
+    k3 = state_transform_inverse(xi + 0.5 * dt * k2) @ zeta
+    k4 = state_transform_inverse(xi + dt * k3) @ zeta
+    return xi + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A planned motion at the planning period, N samples.
+
+    Attributes
+    ----------
+    variant
+        The resolver that made it.
+    time
+        t [s], (N,).
+    xi, zeta, zeta_dot
+        ξ_d (N, 6+n), ζ_d (N, 6+n) and ζ̇_d (N, 6+n); ζ_d[k] is the velocity held
+        over [t_k, t_{k+1}], ζ̇_d its central difference.
+    ee_position, ee_reference
+        Planned and reference end-effector positions in NED (N, 3) [m].
+    error_position, error_orientation
+        ||p_E − p_Ed|| [m] and the angle of R_E R_Edᵀ [rad] of the plan, (N,).
+    alpha
+        α(t) (N,) (1 where unused).
+    status
+        ``"ok"`` or ``"diverged"``; a diverged plan is cut where it diverged.
+    message
+        Why it diverged, or empty.
+    """
+
+    variant: str
+    time: np.ndarray
+    xi: np.ndarray
+    zeta: np.ndarray
+    zeta_dot: np.ndarray
+    ee_position: np.ndarray
+    ee_reference: np.ndarray
+    error_position: np.ndarray
+    error_orientation: np.ndarray
+    alpha: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True if the plan ran to the end."""
+        return self.status == "ok"
+
+    def integrals(self) -> dict[str, float]:
+        """∫||ζ_d||² dt and ∫||ζ̇_d||² dt (trapezoid) over the plan."""
+        return {
+            "int_zeta_sq": float(np.trapezoid(np.sum(self.zeta**2, axis=1), self.time)),
+            "int_zeta_dot_sq": float(np.trapezoid(np.sum(self.zeta_dot**2, axis=1), self.time)),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """Scalar metrics of the plan (JSON-ready)."""
+        return {
+            "variant": self.variant,
+            "status": self.status,
+            "message": self.message,
+            "duration_s": float(self.time[-1]),
+            "max_error_position_m": float(self.error_position.max()),
+            "max_error_orientation_deg": float(np.degrees(self.error_orientation.max())),
+            **self.integrals(),
+            "max_abs_attitude_deg": np.degrees(np.abs(self.xi[:, 3:6]).max(axis=0)).tolist(),
+            "q_range_deg": [
+                np.degrees(self.xi[:, 6:].min(axis=0)).tolist(),
+                np.degrees(self.xi[:, 6:].max(axis=0)).tolist(),
+            ],
+        }
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The plan as named columns (time, every ξ_d, ζ_d, ζ̇_d coordinate, errors)."""
+        cols: dict[str, np.ndarray] = {"t": self.time}
+        for prefix, arr in (
+            ("xi_d", self.xi),
+            ("zeta_d", self.zeta),
+            ("zeta_dot_d", self.zeta_dot),
+        ):
+            for i, name in enumerate(COORDINATES[: arr.shape[1]]):
+                cols[f"{prefix}.{name}"] = arr[:, i]
+        for i, axis in enumerate("xyz"):
+            cols[f"p_E.{axis}"] = self.ee_position[:, i]
+            cols[f"p_Ed.{axis}"] = self.ee_reference[:, i]
+        cols["e_pos"] = self.error_position
+        cols["e_ori"] = self.error_orientation
+        cols["alpha"] = self.alpha
+        return cols
+
+
+class ClosedLoopPlanner:
+    """Closed-loop inverse kinematics with a closed-form resolver (SPEC §6).
+
+    Parameters
+    ----------
+    model
+        The nominal UVMS (kinematics only are used).
+    resolver
+        The closed form (pinv, c1, c2).
+    primary
+        End-effector task.
+    secondary
+        Coordination task of (39) (c1, c2).
+    self_motion
+        Self-motion term of (7) (c1).
+    dt
+        Planning period [s].
+    """
+
+    def __init__(
+        self,
+        model: UVMSModel,
+        resolver: ClosedFormResolver,
+        primary: EndEffectorTask,
+        secondary: CoordinationTask | None = None,
+        self_motion: SelfMotionTask | None = None,
+        dt: float = 0.02,
+    ) -> None:
+        if not dt > 0.0:
+            raise ParameterError("dt", f"must be > 0, got {dt}")
+        self.model = model
+        self.resolver = resolver
+        self.primary = primary
+        self.secondary = secondary
+        self.self_motion = self_motion
+        self.dt = float(dt)
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The end-effector reference."""
+        return self.primary.trajectory
+
+    def velocity(
+        self, conf: Configuration, t: float, zeta_prev: np.ndarray | None = None
+    ) -> np.ndarray:
+        """ζ_d (6+n,) at the planned configuration and time t [s] for the step [t, t + Δt]."""
+        v_e = self.primary.compute_target(conf, t, self.dt)
+        jac_s = v_s = damping = None
+        if self.secondary is not None:
+            jac_s = self.secondary.compute_jacobian(conf)
+            v_s = self.secondary.compute_target(conf, t, self.dt)
+        if self.self_motion is not None:
+            damping = self.self_motion.damping(t)
+        return self.resolver.resolve(conf.jacobian, v_e, jac_s, v_s, damping, zeta_prev)
+
+    def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> Plan:
+        """Plan from ξ_d(0) = ``xi0`` (default: the model's initial state) over ``duration``."""
+        xi = (self.model.initial_state()[0] if xi0 is None else np.asarray(xi0, float)).copy()
+        T = self.trajectory.duration if duration is None else float(duration)
+        steps = round(T / self.dt)
+        n = steps + 1
+        m = xi.shape[0]
+        time = np.arange(n) * self.dt
+        xis, zetas = np.zeros((n, m)), np.zeros((n, m))
+        p_e, p_ref = np.zeros((n, 3)), np.zeros((n, 3))
+        e_pos, e_ori, alpha = np.zeros(n), np.zeros(n), np.ones(n)
+        status, message = "ok", ""
+        zeta = np.zeros(m)
+        last = n
+        for k in range(n):
+            t = time[k]
+            conf = Configuration.of(self.model, xi)
+            ref = self.trajectory.evaluate(t)
+            xis[k] = xi
+            p_e[k], p_ref[k] = conf.position, ref.position
+            e_pos[k] = np.linalg.norm(conf.position - ref.position)
+            e_ori[k] = np.linalg.norm(attitude_error(conf.rotation, ref.rotation))
+            if self.self_motion is not None:
+                alpha[k] = self.self_motion.schedule(t)
+            zeta = self.velocity(conf, t, zeta)
+            zetas[k] = zeta
+            speed = float(np.linalg.norm(zeta))
+            if not np.isfinite(speed) or speed > _MAX_SPEED or abs(xi[4]) > _MAX_PITCH:
+                status = "diverged"
+                message = (
+                    f"at t = {t:.2f} s: ||zeta_d|| = {speed:.3g}, "
+                    f"pitch = {np.degrees(xi[4]):.1f} deg"
+                )
+                last = k + 1
+                break
+            if k < n - 1:
+                xi = integrate_configuration(xi, zeta, self.dt)
+        sl = slice(0, last)
+        zeta_dot = (
+            np.gradient(zetas[sl], time[sl], axis=0) if last > 1 else np.zeros_like(zetas[sl])
+        )
+        return Plan(
+            variant=self.resolver.variant.value,
+            time=time[sl], xi=xis[sl], zeta=zetas[sl], zeta_dot=zeta_dot,
+            ee_position=p_e[sl], ee_reference=p_ref[sl],
+            error_position=e_pos[sl], error_orientation=e_ori[sl], alpha=alpha[sl],
+            status=status, message=message,
+        )  # fmt: skip
+
+
+def build_planner(
+    model: UVMSModel, config: PlannerConfig, xi0: np.ndarray | None = None
+) -> ClosedLoopPlanner:
+    """The planner of ``config`` on ``model``, with the reference starting at the pose of ξ0."""
+    xi = model.initial_state()[0] if xi0 is None else np.asarray(xi0, dtype=float)
+    pose = model.forward_kinematics(xi)
+    make = paper_line if config.trajectory == "line" else paper_circle
+    trajectory = make(pose[:3, 3], pose[:3, :3])
+    primary = EndEffectorTask(trajectory, config.K_f)
+    variant = Variant(config.variant)
+    resolver = ClosedFormResolver(
+        variant, model.thrusters.actuated, paper_motion_distribution(), config.w_reading
+    )
+    secondary = self_motion = None
+    if variant is not Variant.PINV:
+        eta_s0 = np.concatenate([xi[3:6], xi[6:8]])
+        secondary = CoordinationTask(
+            trajectory, coordination_matrix(*config.alpha), eta_s0, config.K_s
+        )
+    if variant in (Variant.C1, Variant.C1_EXPLICIT):
+        self_motion = SelfMotionTask(config.K_zeta, AlphaSchedule(config.lam, config.t_s))
+    return ClosedLoopPlanner(model, resolver, primary, secondary, self_motion, config.dt)
