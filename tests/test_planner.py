@@ -147,6 +147,6 @@ def test_plan_columns_and_integrals(plans):
     _, p = plans[("line", "c1")]
     cols = p.columns()
     assert len({len(v) for v in cols.values()}) == 1
-    assert {"t", "xi_d.x", "zeta_d.q3", "zeta_dot_d.psi", "e_pos"} <= set(cols)
+    assert {"t", "xi_d.x", "zeta_d.q3_dot", "zeta_dot_d.r", "e_pos"} <= set(cols)
     i = p.integrals()
     assert i["int_zeta_sq"] > 0 and i["int_zeta_dot_sq"] > 0

@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..exceptions import UvmsError
-from . import model_cmd
+from . import model_cmd, plan_cmd
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (model_cmd,)
+_COMMANDS = (model_cmd, plan_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,5 +49,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("uvms-opt: interrupted", file=sys.stderr)
         return 130
-
-

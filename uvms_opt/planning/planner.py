@@ -33,7 +33,9 @@ from .trajectories import Trajectory, paper_circle, paper_line
 __all__ = ["ClosedLoopPlanner", "Plan", "build_planner", "integrate_configuration"]
 
 COORDINATES = ("x", "y", "z", "phi", "theta", "psi", "q1", "q2", "q3")
-"""Names of the generalized coordinates, in order."""
+"""Names of the generalized coordinates ξ, in order."""
+VELOCITIES = ("u", "v", "w", "p", "q", "r", "q1_dot", "q2_dot", "q3_dot")
+"""Names of the velocity coordinates ζ, in order."""
 
 _MAX_SPEED = 50.0  # ||ζ_d|| beyond which a plan is declared diverged
 _MAX_PITCH = np.radians(80.0)  # J_ξ is singular at ±90°
@@ -120,12 +122,12 @@ class Plan:
     def columns(self) -> dict[str, np.ndarray]:
         """The plan as named columns (time, every ξ_d, ζ_d, ζ̇_d coordinate, errors)."""
         cols: dict[str, np.ndarray] = {"t": self.time}
-        for prefix, arr in (
-            ("xi_d", self.xi),
-            ("zeta_d", self.zeta),
-            ("zeta_dot_d", self.zeta_dot),
+        for prefix, names, arr in (
+            ("xi_d", COORDINATES, self.xi),
+            ("zeta_d", VELOCITIES, self.zeta),
+            ("zeta_dot_d", VELOCITIES, self.zeta_dot),
         ):
-            for i, name in enumerate(COORDINATES[: arr.shape[1]]):
+            for i, name in enumerate(names[: arr.shape[1]]):
                 cols[f"{prefix}.{name}"] = arr[:, i]
         for i, axis in enumerate("xyz"):
             cols[f"p_E.{axis}"] = self.ee_position[:, i]
