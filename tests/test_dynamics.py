@@ -126,3 +126,18 @@ def test_bad_current_is_rejected(model):
     xi, zeta = model.initial_state()
     with pytest.raises(ValueError, match="nu_c"):
         model.bias_forces(xi, zeta, np.array([0.1, 0, 0, 0.1, 0, 0]))
+
+
+def test_bias_forces_split_into_coriolis_damping_restoring(model, rng):
+    for _ in range(5):
+        xi, zeta = random_state(rng)
+        v_c = rng.normal(size=3) * 0.2
+        total = model.bias_forces(xi, zeta, v_c)
+        parts = (
+            model.coriolis_forces(xi, zeta, v_c)
+            + model.damping_forces(xi, zeta, v_c)
+            + model.restoring_forces(xi)
+        )
+        np.testing.assert_allclose(parts, total, atol=1e-10)
+        # Drag takes power out of the motion relative to still water.
+        assert zeta @ model.with_options(lift=False).damping_forces(xi, zeta) > 0.0

@@ -172,6 +172,7 @@ class UVMSModel:
         self.options = options if options is not None else ModelOptions()
         self._a = _pack(params, self.options)
         self.thrusters = ThrusterModel(params)
+        self._variants: dict[ModelOptions, UVMSModel] = {self.options: self}
 
     # ---------------------------------------------------------------- basics
     @property
@@ -186,7 +187,10 @@ class UVMSModel:
 
     def with_options(self, **changes: bool) -> UVMSModel:
         """A model of the same system with some effects switched (see :class:`ModelOptions`)."""
-        return UVMSModel(self.params, replace(self.options, **changes))
+        options = replace(self.options, **changes)
+        if options not in self._variants:
+            self._variants[options] = UVMSModel(self.params, options)
+        return self._variants[options]
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Default initial state: η = 0, q from the parameters, at rest. Shapes (6+n,)."""
@@ -282,6 +286,20 @@ class UVMSModel:
         """g(ξ), weight and buoyancy of every body, (6+n,)."""
         z = np.zeros(self.n_dof)
         return self.with_options(damping=False, lift=False).inverse_dynamics(xi, z, z)
+
+    def coriolis_forces(
+        self, xi: np.ndarray, zeta: np.ndarray, nu_c: np.ndarray | None = None
+    ) -> np.ndarray:
+        """C(ξ, ζ) ζ: rigid-body and added-mass (on the relative velocity) velocity terms."""
+        still = self.with_options(damping=False, lift=False, restoring=False)
+        return still.bias_forces(xi, zeta, nu_c)
+
+    def damping_forces(
+        self, xi: np.ndarray, zeta: np.ndarray, nu_c: np.ndarray | None = None
+    ) -> np.ndarray:
+        """D(ξ, ζ) ζ: hull drag and lift, link drag, on the velocity relative to the current."""
+        no_restoring = self.with_options(restoring=False)
+        return no_restoring.bias_forces(xi, zeta, nu_c) - self.coriolis_forces(xi, zeta, nu_c)
 
     def forward_dynamics(
         self,
