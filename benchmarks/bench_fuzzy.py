@@ -10,7 +10,6 @@ for comparison.
 """
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable
@@ -18,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms_opt.bench import machine_info, pin_to_one_core, time_callable
+from uvms_opt.bench import machine_info, pin_to_one_core, save_results, time_callable
 from uvms_opt.control.fuzzy import (
     _PAIRS,
     LABELS,
@@ -149,42 +148,19 @@ def main() -> int:
         flush=True,
     )
     if args.save:
-        result = {
-            "command": "python benchmarks/bench_fuzzy.py --save",
-            "machine": machine,
-            "pinned_to_one_core": pinned,
-            "timings": [t.as_dict() for t in [*timings, ours_one]],
-            "skfuzzy_per_evaluation_us": sk_us,
-            "target": {"step_median_us": TARGET_STEP_US, "met": met},
-        }
-        out = Path(__file__).parent / "results"
-        out.mkdir(exist_ok=True)
-        (out / "fuzzy.json").write_text(json.dumps(result, indent=2))
-        lines = [
-            "# Fuzzy compensator",
-            "",
-            f"Command: `{result['command']}`  ",
-            f"Machine: {machine['cpu']}, {machine['cores']} cores, pinned to one: {pinned}, "
-            f"Python {machine['python']}, numpy {machine['versions']['numpy']}, "
-            f"numba {machine['versions']['numba']}",
-            "",
-            "| call | median µs | p99 µs | calls |",
-            "|---|---|---|---|",
-        ]
-        lines += [
-            f"| {t.name} | {t.median_us:.2f} | {t.p99_us:.2f} | {t.calls} |"
-            for t in [*timings, ours_one]
-        ]
-        if sk_us is not None:
-            lines += [
-                f"| scikit-fuzzy, one ρ_i (N={N_UNIVERSE}) | {sk_us:.0f} | | {SKFUZZY_CALLS} |"
-            ]
-        lines += [
-            "",
-            f"Target: one control step ≤ {TARGET_STEP_US:.0f} µs median — "
+        sk_row = (
+            [f"| scikit-fuzzy, one ρ_i (N={N_UNIVERSE}) | {sk_us:.0f} | | {SKFUZZY_CALLS} |"]
+            if sk_us is not None
+            else []
+        )
+        save_results(
+            Path(__file__).parent / "results", "fuzzy", "Fuzzy compensator",
+            "python benchmarks/bench_fuzzy.py --save", [*timings, ours_one], pinned=pinned,
+            target={"step_median_us": TARGET_STEP_US, "met": met},
+            target_line=f"Target: one control step ≤ {TARGET_STEP_US:.0f} µs median — "
             f"{'met' if met else 'MISSED'} ({step.median_us:.2f} µs).",
-        ]
-        (out / "fuzzy.md").write_text("\n".join(lines) + "\n")
+            extra_rows=sk_row, extra={"skfuzzy_per_evaluation_us": sk_us},
+        )  # fmt: skip
     return 0
 
 

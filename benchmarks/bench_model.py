@@ -5,14 +5,13 @@ Run: ``python benchmarks/bench_model.py`` (pins itself to one core; writes
 dynamics ≤ 40 µs median.
 """
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 import uvms_opt
-from uvms_opt.bench import machine_info, pin_to_one_core, time_callable
+from uvms_opt.bench import pin_to_one_core, save_results, time_callable
 from uvms_opt.model.currents import paper_current
 from uvms_opt.model.integration import rk4_step
 
@@ -46,34 +45,14 @@ def main() -> int:
         timings.append(t)
         print(f"{name:34s} median {t.median_us:7.1f} us   p99 {t.p99_us:7.1f} us", flush=True)
     fd = next(t for t in timings if t.name.startswith("forward_dynamics"))
-    result = {
-        "command": "python benchmarks/bench_model.py",
-        "machine": machine_info(),
-        "pinned_to_one_core": pinned,
-        "timings": [t.as_dict() for t in timings],
-        "target": {"forward_dynamics_median_us": TARGET_FD_US, "met": fd.median_us <= TARGET_FD_US},
-    }
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "model.json").write_text(json.dumps(result, indent=2))
-    lines = [
-        "# Model hot paths",
-        "",
-        f"Command: `{result['command']}`  ",
-        f"Machine: {result['machine']['cpu']}, {result['machine']['cores']} cores, "
-        f"pinned to one: {pinned}, Python {result['machine']['python']}, "
-        f"numba {result['machine']['versions']['numba']}",
-        "",
-        "| call | median µs | p99 µs |",
-        "|---|---|---|",
-    ]
-    lines += [f"| {t.name} | {t.median_us:.1f} | {t.p99_us:.1f} |" for t in timings]
-    lines += [
-        "",
-        f"Target: forward dynamics ≤ {TARGET_FD_US:.0f} µs median — "
-        f"{'met' if fd.median_us <= TARGET_FD_US else 'MISSED'} ({fd.median_us:.1f} µs).",
-    ]
-    (out / "model.md").write_text("\n".join(lines) + "\n")
+    met = fd.median_us <= TARGET_FD_US
+    save_results(
+        Path(__file__).parent / "results", "model", "Model hot paths",
+        "python benchmarks/bench_model.py", timings, pinned=pinned,
+        target={"forward_dynamics_median_us": TARGET_FD_US, "met": met},
+        target_line=f"Target: forward dynamics ≤ {TARGET_FD_US:.0f} µs median — "
+        f"{'met' if met else 'MISSED'} ({fd.median_us:.1f} µs).",
+    )  # fmt: skip
     return 0
 
 

@@ -4,12 +4,11 @@ Run: ``python benchmarks/bench_planner.py`` (one core; writes
 ``benchmarks/results/planner.json`` and ``.md``). Target (issue 3): ≤ 50 µs median.
 """
 
-import json
 import sys
 from pathlib import Path
 
 import uvms_opt
-from uvms_opt.bench import machine_info, pin_to_one_core, time_callable
+from uvms_opt.bench import pin_to_one_core, save_results, time_callable
 from uvms_opt.planning import Configuration, PlannerConfig, build_planner, load_scenario
 from uvms_opt.planning.planner import integrate_configuration
 
@@ -41,36 +40,15 @@ def main() -> int:
                 flush=True,
             )
     worst = max(t.median_us for t in rows)
-    result = {
-        "command": "python benchmarks/bench_planner.py",
-        "machine": machine_info(),
-        "pinned_to_one_core": pinned,
-        "timings": [t.as_dict() for t in rows],
-        "target": {"plan_step_median_us": TARGET_US, "met": worst <= TARGET_US},
-    }
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "planner.json").write_text(json.dumps(result, indent=2))
-    lines = [
-        "# Closed-form planning step",
-        "",
-        f"Command: `{result['command']}`  ",
-        f"Machine: {result['machine']['cpu']}, {result['machine']['cores']} cores, pinned to "
-        f"one: {pinned}",
-        "",
-        "One step = forward kinematics + J, task targets, resolution, "
-        "RK4 integration of ξ_d over 20 ms.",
-        "",
-        "| scenario, variant | median µs | p99 µs |",
-        "|---|---|---|",
-    ]
-    lines += [f"| {t.name} | {t.median_us:.1f} | {t.p99_us:.1f} |" for t in rows]
-    lines += [
-        "",
-        f"Target ≤ {TARGET_US:.0f} µs median: {'met' if worst <= TARGET_US else 'MISSED'} "
+    met = worst <= TARGET_US
+    save_results(
+        Path(__file__).parent / "results", "planner",
+        "Closed-form planning step (FK + J, task targets, resolution, RK4 of xi_d over 20 ms)",
+        "python benchmarks/bench_planner.py", rows, pinned=pinned,
+        target={"plan_step_median_us": TARGET_US, "met": met},
+        target_line=f"Target ≤ {TARGET_US:.0f} µs median: {'met' if met else 'MISSED'} "
         f"(slowest {worst:.1f} µs).",
-    ]
-    (out / "planner.md").write_text("\n".join(lines) + "\n")
+    )  # fmt: skip
     return 0
 
 
