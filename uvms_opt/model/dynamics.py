@@ -207,6 +207,7 @@ def forward_dynamics(
     dh: np.ndarray,
     I_rb: np.ndarray,
     I_a: np.ndarray,
+    I_total: np.ndarray,
     restoring: np.ndarray,
     D_quadratic: np.ndarray,
     D_lift: np.ndarray,
@@ -214,11 +215,15 @@ def forward_dynamics(
     rho: float,
     strips: int,
 ) -> np.ndarray:
-    """ζ̇ (6+n,) from ``M ζ̇ = τ − n(ξ, ζ)``; arguments as in :func:`inverse_dynamics`."""
+    """ζ̇ (6+n,) from ``M ζ̇ = τ − n(ξ, ζ)``.
+
+    Arguments as in :func:`inverse_dynamics`, plus ``I_total = I_rb + I_a``
+    (packed once per model, not summed per call).
+    """
     rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
     bias = _newton_euler(
         xi, zeta, np.zeros_like(zeta), v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
         D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
-    m = _composite_inertia(rel_r, rel_p, I_rb + I_a)
+    m = _composite_inertia(rel_r, rel_p, I_total)
     return np.linalg.solve(m, tau - bias)

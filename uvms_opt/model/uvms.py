@@ -199,12 +199,16 @@ class UVMSModel:
         return xi, np.zeros(self.n_dof)
 
     # ---------------------------------------------------------------- kinematics
-    def frame_poses(self, xi: np.ndarray) -> np.ndarray:
-        """Homogeneous poses in NED of {B}, link frames 1..n and {E}, shape (n + 2, 4, 4)."""
+    def _frames(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rotations (n + 2, 3, 3) and positions (n + 2, 3) in NED of {B}, links 1..n, {E}."""
         a = self._a
-        rot, pos = kinematics.frame_poses(
+        return kinematics.frame_poses(
             _vector(xi, "xi", self.n_dof), a.mount_rotation, a.mount_position, a.dh
         )
+
+    def frame_poses(self, xi: np.ndarray) -> np.ndarray:
+        """Homogeneous poses in NED of {B}, link frames 1..n and {E}, shape (n + 2, 4, 4)."""
+        rot, pos = self._frames(xi)
         out = np.zeros((rot.shape[0], 4, 4))
         out[:, :3, :3] = rot
         out[:, :3, 3] = pos
@@ -217,18 +221,12 @@ class UVMSModel:
 
     def jacobian(self, xi: np.ndarray) -> np.ndarray:
         """J(R_B^I, q) of (1): ``[ṗ_E; ω_E] (NED) = J ζ``, shape (6, 6 + n)."""
-        a = self._a
-        rot, pos = kinematics.frame_poses(
-            _vector(xi, "xi", self.n_dof), a.mount_rotation, a.mount_position, a.dh
-        )
+        rot, pos = self._frames(xi)
         return kinematics.end_effector_jacobian(rot, pos)
 
     def pose_and_jacobian(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """End-effector rotation (3, 3), position (3,) in NED and J (6, 6 + n) in one pass."""
-        a = self._a
-        rot, pos = kinematics.frame_poses(
-            _vector(xi, "xi", self.n_dof), a.mount_rotation, a.mount_position, a.dh
-        )
+        rot, pos = self._frames(xi)
         return rot[-1], pos[-1], kinematics.end_effector_jacobian(rot, pos)
 
     def state_transform(self, xi: np.ndarray) -> np.ndarray:
@@ -315,7 +313,7 @@ class UVMSModel:
         return dynamics.forward_dynamics(
             _vector(xi, "xi", m), _vector(zeta, "zeta", m), _vector(tau, "tau", m),
             _current(nu_c, "nu_c"), _current(nu_c_dot, "nu_c_dot"),
-            a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.restoring,
+            a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total, a.restoring,
             a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
         )  # fmt: skip
 

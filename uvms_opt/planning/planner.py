@@ -8,7 +8,7 @@ period Δt it forms the task targets from the forward kinematics of ξ_d, resolv
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,6 @@ from numba import njit
 
 from ..exceptions import ParameterError
 from ..model.kinematics import state_transform_inverse
-from ..model.rotations import attitude_error
 from ..model.uvms import UVMSModel
 from .closed_form import ClosedFormResolver, Variant, paper_motion_distribution
 from .config import PlannerConfig
@@ -67,7 +66,8 @@ class Plan:
     ee_position, ee_reference
         Planned and reference end-effector positions in NED (N, 3) [m].
     error_position, error_orientation
-        ||p_E − p_Ed|| [m] and the angle of R_E R_Edᵀ [rad] of the plan, (N,).
+        ||p_E − p_Ed|| [m] and ||2 vec q(R_E R_Edᵀ)|| [rad] (≈ the error angle) of
+        the plan, (N,): the norms of the primary task's error.
     alpha
         α(t) (N,) (1 where unused).
     status
@@ -88,7 +88,6 @@ class Plan:
     alpha: np.ndarray
     status: str = "ok"
     message: str = ""
-    config: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -210,11 +209,11 @@ class ClosedLoopPlanner:
         for k in range(n):
             t = time[k]
             conf = Configuration.of(self.model, xi)
-            ref = self.trajectory.evaluate(t)
+            e_E = self.primary.compute_error(conf, t)
             xis[k] = xi
-            p_e[k], p_ref[k] = conf.position, ref.position
-            e_pos[k] = np.linalg.norm(conf.position - ref.position)
-            e_ori[k] = np.linalg.norm(attitude_error(conf.rotation, ref.rotation))
+            p_e[k], p_ref[k] = conf.position, conf.position - e_E[:3]
+            e_pos[k] = np.linalg.norm(e_E[:3])
+            e_ori[k] = np.linalg.norm(e_E[3:])
             if self.self_motion is not None:
                 alpha[k] = self.self_motion.schedule(t)
             zeta = self.velocity(conf, t, zeta)
