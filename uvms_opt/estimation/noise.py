@@ -1,0 +1,68 @@
+"""Measurement noise on ξ (SPEC §9): Gaussian with a mean (bias) and a standard deviation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..exceptions import DimensionError, ParameterError
+
+__all__ = ["MeasurementNoise", "paper_noise"]
+
+
+@dataclass(frozen=True, eq=False)
+class MeasurementNoise:
+    """Noise ``z − ξ ~ N(mean, diag(sigma²))`` on each coordinate of ξ.
+
+    Attributes
+    ----------
+    mean
+        Mean (bias) per coordinate (6+n,) [m, rad].
+    sigma
+        Standard deviation per coordinate (6+n,) [m, rad], ≥ 0.
+    """
+
+    mean: np.ndarray
+    sigma: np.ndarray
+
+    def __post_init__(self) -> None:
+        mean = np.array(self.mean, dtype=float)
+        sigma = np.array(self.sigma, dtype=float)
+        if mean.ndim != 1:
+            raise DimensionError("noise.mean", ("n",), mean.shape)
+        if sigma.shape != mean.shape:
+            raise DimensionError("noise.sigma", mean.shape, sigma.shape)
+        if not (np.isfinite(mean).all() and np.isfinite(sigma).all()) or (sigma < 0.0).any():
+            raise ParameterError("noise.sigma", "must be finite and >= 0 (mean finite)")
+        mean.setflags(write=False)
+        sigma.setflags(write=False)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "sigma", sigma)
+
+    @classmethod
+    def none(cls, size: int) -> MeasurementNoise:
+        """No noise on ``size`` coordinates."""
+        return cls(np.zeros(size), np.zeros(size))
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """diag(σ²) (6+n, 6+n), the R of an EKF that knows the noise level."""
+        return np.diag(self.sigma**2)
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One draw of the noise (6+n,) from ``rng``."""
+        return self.mean + self.sigma * rng.standard_normal(self.mean.shape[0])
+
+    def measure(self, xi: npt.ArrayLike, rng: np.random.Generator) -> np.ndarray:
+        """z = ξ + noise (6+n,)."""
+        return np.asarray(xi, dtype=float) + self.sample(rng)
+
+
+def paper_noise(n_joints: int = 3) -> MeasurementNoise:
+    """SPEC §9: position 0.01 ± 0.01 m, attitude 0.5 ± 0.5°, joints 0.05 ± 0.05°."""
+    per = np.concatenate(
+        [np.full(3, 0.01), np.full(3, np.radians(0.5)), np.full(n_joints, np.radians(0.05))]
+    )
+    return MeasurementNoise(per, per.copy())
