@@ -1,5 +1,26 @@
-"""Control: the fuzzy compensator of (30)–(31) (tracking law, IDC and H∞-EKF to follow)."""
+"""Control: the controller contract, the law (20) with IDC and fuzzy, the H∞-EKF baseline."""
 
+from .base import Controller, ControlOutput, Reference
+from .errors import TrackingErrors, tracking_errors
 from .fuzzy import FuzzyCompensator, mamdani_centroid, mamdani_centroids
+from .hinf import HInfinityController, HInfinityDesign, hinf_riccati, riccati_residual
+from .idc import InertialDelayControl
+from .tracking import TrackingController, TrackingGains
 
-__all__ = ["FuzzyCompensator", "mamdani_centroid", "mamdani_centroids"]
+__all__ = [
+    "ControlOutput",
+    "Controller",
+    "FuzzyCompensator",
+    "HInfinityController",
+    "HInfinityDesign",
+    "InertialDelayControl",
+    "Reference",
+    "TrackingController",
+    "TrackingErrors",
+    "TrackingGains",
+    "hinf_riccati",
+    "mamdani_centroid",
+    "mamdani_centroids",
+    "riccati_residual",
+    "tracking_errors",
+]

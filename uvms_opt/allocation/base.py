@@ -1,0 +1,86 @@
+"""The allocator contract: a generalized-force command u_c onto actuator commands F_td.
+
+``τ = B F_td`` (5) with ``F_td = [T (5 thrusters); τ_m (n joints)]``. An
+allocator returns the command F_td within the actuator bounds together with
+the generalized force τ it realizes, which is what a disturbance estimator
+must be told was applied (SPEC §7).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..model.thrusters import ThrusterModel
+
+__all__ = ["AllocationResult", "Allocator"]
+
+
+@dataclass(frozen=True, eq=False)
+class AllocationResult:
+    """One allocation.
+
+    Attributes
+    ----------
+    f_td
+        Actuator command F_td (5+n,) [N, N·m], within the bounds.
+    tau
+        Generalized force ``B F_td`` it realizes (6+n,) [N, N·m].
+    residual
+        ``u_c − τ`` on the actuated rows, 0 on the others (6+n,) [N, N·m]; the
+        unrealizable roll component of u_c is not part of it.
+    saturated
+        Mask (5+n,) of the actuators at a bound.
+    status
+        ``"ok"``, ``"saturated"`` (a bound changed the command), or a solver's
+        failure status (then F_td is the allocator's fallback, documented per class).
+    """
+
+    f_td: np.ndarray
+    tau: np.ndarray
+    residual: np.ndarray
+    saturated: np.ndarray
+    status: str = "ok"
+
+    @property
+    def ok(self) -> bool:
+        """True unless the allocation failed (saturation is not a failure)."""
+        return self.status in ("ok", "saturated")
+
+
+class Allocator(ABC):
+    """Maps a generalized-force command u_c (6+n,) to actuator commands F_td (5+n,).
+
+    Parameters
+    ----------
+    thrusters
+        The actuation (B, bounds) of the UVMS.
+    """
+
+    def __init__(self, thrusters: ThrusterModel) -> None:
+        self.thrusters = thrusters
+
+    @abstractmethod
+    def allocate(self, u_c: np.ndarray) -> AllocationResult:
+        """F_td for the command u_c (6+n,) [N, N·m]."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget any state kept between calls (warm starts, previous command)."""
+
+    def _check(self, u_c: np.ndarray) -> np.ndarray:
+        a = np.asarray(u_c, dtype=float)
+        m = self.thrusters.B.shape[0]
+        if a.shape != (m,):
+            raise DimensionError("u_c", (m,), a.shape)
+        return a
+
+    def _result(self, u_c: np.ndarray, f_td: np.ndarray, changed: bool) -> AllocationResult:
+        th = self.thrusters
+        tau = th.B @ f_td
+        residual = np.where(th.actuated, u_c - tau, 0.0)
+        tol = 1e-9 * np.maximum(1.0, np.abs(th.upper))
+        saturated = (f_td >= th.upper - tol) | (f_td <= th.lower + tol)
+        return AllocationResult(f_td, tau, residual, saturated, "saturated" if changed else "ok")

@@ -1,0 +1,99 @@
+"""The controller contract: one generalized-force command per control period.
+
+A controller maps the state estimate and the planned reference at time t to
+a generalized-force command u_c (6+n,); an allocator (:mod:`uvms_opt.allocation`)
+turns it into actuator commands. The generalized force actually applied over
+the previous period (after allocation and saturation) is passed back in, since
+a disturbance estimator must know what was applied, not what was asked for
+(SPEC §7).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..estimation.base import StateEstimate
+
+__all__ = ["ControlOutput", "Controller", "Reference"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The planned motion at one instant.
+
+    Attributes
+    ----------
+    xi, zeta, zeta_dot
+        ξ_d, ζ_d, ζ̇_d (6+n,) from the planner.
+    ee_position
+        End-effector reference p_Ed in NED (3,) [m].
+    ee_rotation
+        End-effector reference R_Ed (3, 3), end-effector to NED.
+    """
+
+    xi: np.ndarray
+    zeta: np.ndarray
+    zeta_dot: np.ndarray
+    ee_position: np.ndarray
+    ee_rotation: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ControlOutput:
+    """What a controller computed in one period.
+
+    Attributes
+    ----------
+    u_c
+        The command to allocate (6+n,) [N, N·m].
+    u
+        The tracking law before compensation (6+n,) [N, N·m].
+    delta_hat
+        Lumped-disturbance estimate (6+n,) [N, N·m] (IDC or EKF).
+    u_fuzzy
+        Fuzzy compensation ``ρ δ̂ + ε`` (6+n,), zero without it.
+    e, e_dot
+        Joint-space error e and ė (6+n,) [m, rad; m/s, rad/s] of (16)–(17).
+    e_E
+        End-effector error (6,) [m, rad] of (18)–(19).
+    """
+
+    u_c: np.ndarray
+    u: np.ndarray
+    delta_hat: np.ndarray
+    u_fuzzy: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    e_E: np.ndarray
+
+
+class Controller(ABC):
+    """A tracking controller sampled at the period ``dt`` [s]."""
+
+    dt: float
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Forget the internal state (filters, previous samples)."""
+
+    @abstractmethod
+    def compute(
+        self, t: float, estimate: StateEstimate, reference: Reference, tau_prev: np.ndarray
+    ) -> ControlOutput:
+        """The command for [t, t + dt].
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        estimate
+            State estimate at t.
+        reference
+            Planned motion at t.
+        tau_prev
+            Generalized force applied over [t − dt, t] (6+n,) [N, N·m]: the
+            allocator's ``tau`` of the previous period (zeros at the start).
+        """
