@@ -31,7 +31,7 @@ class MeasurementNoise:
         mean = np.array(self.mean, dtype=float)
         sigma = np.array(self.sigma, dtype=float)
         if mean.ndim != 1:
-            raise DimensionError("noise.mean", ("n",), mean.shape)
+            raise ParameterError("noise.mean", f"must be a vector, got shape {mean.shape}")
         if sigma.shape != mean.shape:
             raise DimensionError("noise.sigma", mean.shape, sigma.shape)
         if not (np.isfinite(mean).all() and np.isfinite(sigma).all()) or (sigma < 0.0).any():
