@@ -273,3 +273,53 @@ def test_hinf_needs_a_disturbance_estimate(model: uvms_opt.UVMSModel) -> None:
     ref = hold_reference(model)
     with pytest.raises(ParameterError, match=r"estimate\.disturbance"):
         ctrl.compute(0.0, StateEstimate(ref.xi, ref.zeta), ref, np.zeros(9))
+
+
+# ----------------------------------------------------------------------------- configuration
+
+
+def test_shipped_scenarios_configure_every_controller(model: uvms_opt.UVMSModel) -> None:
+    from uvms_opt.control import CONTROLLERS, ControllerConfig, build_controller
+    from uvms_opt.planning import SCENARIOS, load_scenario
+
+    for name in SCENARIOS:
+        cfg = ControllerConfig.from_scenario(load_scenario(name))
+        np.testing.assert_allclose(cfg.gains.k1, cfg.gains.k2**2 / 4.0)  # critically damped
+        kinds = {type(build_controller(c, model, cfg, DT)).__name__ for c in CONTROLLERS}
+        assert kinds == {"TrackingController", "HInfinityController"}
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field"),
+    [
+        (("k1",), [1.0] * 8, "controller.k1"),
+        (("T",), 0.0, "controller.T"),
+        (("ee_scaling",), "joint", "controller.ee_scaling"),
+        (("fuzzy", "scales"), [0.0] * 9, "controller.fuzzy.scales"),
+        (("hinf", "gamma"), 0.5, "controller.hinf.gamma"),
+    ],
+)
+def test_bad_controller_settings_name_the_field(
+    path: tuple[str, ...], value: object, field: str
+) -> None:
+    import copy
+
+    from uvms_opt.control import ControllerConfig
+    from uvms_opt.planning import load_scenario
+
+    sc = copy.deepcopy(load_scenario("line"))
+    d = sc["controller"]
+    for key in path[:-1]:
+        d = d[key]
+    d[path[-1]] = value
+    with pytest.raises(ParameterError, match=field.replace(".", r"\.")):
+        ControllerConfig.from_scenario(sc)
+
+
+def test_unknown_controller_name(model: uvms_opt.UVMSModel) -> None:
+    from uvms_opt.control import ControllerConfig, build_controller
+    from uvms_opt.planning import load_scenario
+
+    cfg = ControllerConfig.from_scenario(load_scenario("line"))
+    with pytest.raises(ParameterError, match="controller: expected one of"):
+        build_controller("pid", model, cfg, DT)

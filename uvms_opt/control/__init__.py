@@ -1,6 +1,7 @@
 """Control: the controller contract, the law (20) with IDC and fuzzy, the H∞-EKF baseline."""
 
 from .base import Controller, ControlOutput, Reference
+from .config import CONTROLLERS, ControllerConfig, build_controller
 from .errors import TrackingErrors, tracking_errors
 from .fuzzy import FuzzyCompensator, mamdani_centroid, mamdani_centroids
 from .hinf import HInfinityController, HInfinityDesign, hinf_riccati, riccati_residual
@@ -8,8 +9,10 @@ from .idc import InertialDelayControl
 from .tracking import TrackingController, TrackingGains
 
 __all__ = [
+    "CONTROLLERS",
     "ControlOutput",
     "Controller",
+    "ControllerConfig",
     "FuzzyCompensator",
     "HInfinityController",
     "HInfinityDesign",
@@ -18,6 +21,7 @@ __all__ = [
     "TrackingController",
     "TrackingErrors",
     "TrackingGains",
+    "build_controller",
     "hinf_riccati",
     "mamdani_centroid",
     "mamdani_centroids",

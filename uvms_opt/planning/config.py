@@ -6,7 +6,6 @@ SPEC §6; a user passes the path of their own TOML file in the same layout.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -16,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, ParameterError
+from ..exceptions import ConfigError
+from ..validation import choice, number, table, vector
 
 __all__ = ["SCENARIOS", "PlannerConfig", "load_scenario"]
 
@@ -45,30 +45,6 @@ def load_scenario(name_or_path: str | Path) -> dict[str, Any]:
         raise ConfigError("scenario", f"{name}: invalid TOML: {exc}") from exc
     except OSError as exc:
         raise ConfigError("scenario", f"{name}: cannot read: {exc}") from exc
-
-
-def _num(d: Mapping[str, Any], key: str, low: float, high: float, path: str) -> float:
-    v = d.get(key)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ParameterError(f"{path}.{key}", f"expected a number in [{low}, {high}], got {v!r}")
-    if not low <= v <= high:
-        raise ParameterError(f"{path}.{key}", f"must lie in [{low}, {high}], got {v}")
-    return float(v)
-
-
-def _vec(d: Mapping[str, Any], key: str, n: int, low: float, high: float, path: str) -> np.ndarray:
-    v = d.get(key)
-    if not isinstance(v, list) or len(v) != n:
-        raise ParameterError(f"{path}.{key}", f"expected a list of {n} numbers, got {v!r}")
-    out = np.array([_num({key: x}, key, low, high, path) for x in v])
-    return out
-
-
-def _choice(d: Mapping[str, Any], key: str, choices: tuple[str, ...], path: str) -> str:
-    v = d.get(key)
-    if v not in choices:
-        raise ParameterError(f"{path}.{key}", f"expected one of {list(choices)}, got {v!r}")
-    return str(v)
 
 
 @dataclass(frozen=True)
@@ -114,29 +90,25 @@ class PlannerConfig:
     @classmethod
     def from_scenario(cls, scenario: Mapping[str, Any], **overrides: Any) -> PlannerConfig:
         """Validated settings from a scenario table; ``overrides`` replace planner fields."""
-        traj = scenario.get("trajectory")
-        plan = scenario.get("planner")
-        if not isinstance(traj, Mapping):
-            raise ParameterError("trajectory", "missing table")
-        if not isinstance(plan, Mapping):
-            raise ParameterError("planner", "missing table")
+        traj = table(scenario, "trajectory")
+        plan = table(scenario, "planner")
         plan = {**plan, **{k: v for k, v in overrides.items() if v is not None}}
         p = "planner"
-        alpha = _vec(plan, "alpha", 4, -1.0, 1.0, p)
-        reading = _choice(plan, "table5_reading", ("aligned", "shifted"), p)
+        alpha = vector(plan, "alpha", 4, -1.0, 1.0, p)
+        reading = choice(plan, "table5_reading", ("aligned", "shifted"), p)
         if reading == "shifted":
             # The line row's "0.05 0.3" read as α3, α4 (SPEC §6: rejected).
             alpha = np.array([alpha[0], alpha[1], alpha[3], plan.get("lam", 0.3)], dtype=float)
         return cls(
-            trajectory=_choice(traj, "kind", _KINDS, "trajectory"),
-            variant=_choice(plan, "variant", _VARIANTS, p),
-            dt=_num(plan, "dt", 1e-4, 1.0, p),
-            K_f=_vec(plan, "K_f", 6, 0.0, 1e3, p),
-            K_s=_num(plan, "K_s", 0.0, 1e3, p),
+            trajectory=choice(traj, "kind", _KINDS, "trajectory"),
+            variant=choice(plan, "variant", _VARIANTS, p),
+            dt=number(plan, "dt", 1e-4, 1.0, p),
+            K_f=vector(plan, "K_f", 6, 0.0, 1e3, p),
+            K_s=number(plan, "K_s", 0.0, 1e3, p),
             alpha=alpha,
-            lam=_num(plan, "lam", 1e-6, 1e3, p),
-            t_s=_num(plan, "t_s", 0.0, 1e5, p),
-            K_zeta=_vec(plan, "K_zeta", 9, 0.0, 1e3, p),
+            lam=number(plan, "lam", 1e-6, 1e3, p),
+            t_s=number(plan, "t_s", 0.0, 1e5, p),
+            K_zeta=vector(plan, "K_zeta", 9, 0.0, 1e3, p),
             table5_reading=reading,
-            w_reading=_choice(plan, "w_reading", ("weight", "inverse"), p),
+            w_reading=choice(plan, "w_reading", ("weight", "inverse"), p),
         )

@@ -1,0 +1,104 @@
+"""Controller settings from the scenario file (``[controller]``) and controllers by name.
+
+The paper gives no values for k1, k2, K_E, T, ρ_max, ε or the fuzzy scales;
+the shipped scenarios hold the ones chosen in ``docs/model.md`` §9.
+
+=============  ==============================================================
+name           controller
+=============  ==============================================================
+``proposed``   law (20) + IDC (24)–(28) + fuzzy (30)–(31): the paper's method
+``idc``        law (20) + IDC, no fuzzy compensation (ablation)
+``ctc``        law (20) alone, δ̂ = 0 (computed torque; ablation)
+``hinf_ekf``   the H∞ baseline (42); needs the disturbance-augmented EKF
+=============  ==============================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..model.uvms import UVMSModel
+from ..validation import choice, number, table, vector
+from .base import Controller
+from .fuzzy import FuzzyCompensator
+from .hinf import HInfinityController, HInfinityDesign
+from .idc import InertialDelayControl
+from .tracking import TrackingController, TrackingGains
+
+__all__ = ["CONTROLLERS", "ControllerConfig", "build_controller"]
+
+CONTROLLERS = ("proposed", "idc", "ctc", "hinf_ekf")
+"""Controller names accepted by :func:`build_controller`."""
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerConfig:
+    """Gains of every controller of a scenario (SPEC §7).
+
+    Attributes
+    ----------
+    gains
+        k1, k2 (shared by the proposed law and the H∞ baseline), K_E.
+    T
+        IDC time constant [s].
+    fuzzy
+        The fuzzy compensator (ρ_max, scales, ε).
+    hinf
+        The H∞ weights and γ.
+    """
+
+    gains: TrackingGains
+    T: float
+    fuzzy: FuzzyCompensator
+    hinf: HInfinityDesign
+
+    @classmethod
+    def from_scenario(cls, scenario: Mapping[str, Any], n_dof: int = 9) -> ControllerConfig:
+        """Validated settings from the ``[controller]`` table of a scenario."""
+        p = "controller"
+        c = table(scenario, p)
+        gains = TrackingGains.make(
+            vector(c, "k1", n_dof, 0.0, 1e4, p),
+            vector(c, "k2", n_dof, 0.0, 1e3, p),
+            vector(c, "k_E", 6, 0.0, 1e4, p),
+            choice(c, "ee_scaling", ("operational", "constant"), p),
+            n_dof,
+        )
+        f = table(c, "fuzzy", p)
+        fp = f"{p}.fuzzy"
+        fuzzy = FuzzyCompensator(
+            vector(f, "rho_max", n_dof, 0.0, 10.0, fp),
+            vector(f, "scales", n_dof, 1e-9, 1e3, fp),
+            vector(f, "epsilon", n_dof, -1e3, 1e3, fp),
+        )
+        h = table(c, "hinf", p)
+        hp = f"{p}.hinf"
+        r = number(h, "r", 1e-9, 1e9, hp)
+        hinf = HInfinityDesign(
+            q_e=number(h, "q_e", 0.0, 1e9, hp),
+            q_edot=number(h, "q_edot", 0.0, 1e9, hp),
+            r=r,
+            gamma=number(h, "gamma", 0.0, 1e9, hp),
+        )
+        if hinf.gamma**2 <= r:
+            raise ParameterError(f"{hp}.gamma", f"must exceed sqrt(r) = {np.sqrt(r):.6g}")
+        return cls(gains, number(c, "T", 1e-4, 100.0, p), fuzzy, hinf)
+
+
+def build_controller(
+    name: str, model: UVMSModel, config: ControllerConfig, dt: float
+) -> Controller:
+    """The controller ``name`` (one of :data:`CONTROLLERS`) on the nominal ``model``."""
+    g = config.gains
+    if name == "hinf_ekf":
+        return HInfinityController(model, g.k1, g.k2, config.hinf, dt)
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", f"expected one of {list(CONTROLLERS)}, got {name!r}")
+    idc = InertialDelayControl(config.T, dt, model.n_dof) if name != "ctc" else None
+    fuzzy = config.fuzzy if name == "proposed" else None
+    return TrackingController(model, g, dt, idc, fuzzy)

@@ -1,0 +1,57 @@
+"""Validation of configuration tables: numbers, vectors and choices with the field named.
+
+Every error is a :class:`~uvms_opt.exceptions.ParameterError` whose message
+starts with the dotted path of the field (``controller.k1``) and states the
+accepted range, so that the CLI can print it as one line.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ParameterError
+
+__all__ = ["choice", "number", "table", "vector"]
+
+
+def table(d: Mapping[str, Any], key: str, path: str = "") -> Mapping[str, Any]:
+    """The sub-table ``d[key]``; missing or not a table is an error naming ``path.key``."""
+    name = f"{path}.{key}" if path else key
+    v = d.get(key)
+    if not isinstance(v, Mapping):
+        raise ParameterError(name, "missing table" if v is None else f"expected a table, got {v!r}")
+    return v
+
+
+def number(d: Mapping[str, Any], key: str, low: float, high: float, path: str) -> float:
+    """``d[key]`` as a finite float in [low, high]."""
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ParameterError(f"{path}.{key}", f"expected a number in [{low}, {high}], got {v!r}")
+    if not low <= v <= high:
+        raise ParameterError(f"{path}.{key}", f"must lie in [{low}, {high}], got {v}")
+    return float(v)
+
+
+def vector(
+    d: Mapping[str, Any], key: str, n: int, low: float, high: float, path: str
+) -> np.ndarray:
+    """``d[key]`` as a list of n numbers in [low, high], shape (n,); a scalar is broadcast."""
+    v = d.get(key)
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        v = [v] * n
+    if not isinstance(v, list) or len(v) != n:
+        raise ParameterError(f"{path}.{key}", f"expected a list of {n} numbers, got {v!r}")
+    return np.array([number({key: x}, key, low, high, path) for x in v])
+
+
+def choice(d: Mapping[str, Any], key: str, choices: tuple[str, ...], path: str) -> str:
+    """``d[key]`` as one of ``choices``."""
+    v = d.get(key)
+    if v not in choices:
+        raise ParameterError(f"{path}.{key}", f"expected one of {list(choices)}, got {v!r}")
+    return str(v)
