@@ -1,6 +1,7 @@
 """The physical model of the UVMS: parameters, kinematics, dynamics, actuation, currents."""
 
 from .currents import ConstantCurrent, CurrentModel, NoCurrent, SinusoidalCurrent, paper_current
+from .integration import PeriodResult, integrate_period
 from .parameters import UVMSParameters, load_parameters
 from .thrusters import ThrusterModel, thruster_matrix
 from .uvms import ModelOptions, UVMSModel, load_model
@@ -10,10 +11,12 @@ __all__ = [
     "CurrentModel",
     "ModelOptions",
     "NoCurrent",
+    "PeriodResult",
     "SinusoidalCurrent",
     "ThrusterModel",
     "UVMSModel",
     "UVMSParameters",
+    "integrate_period",
     "load_model",
     "load_parameters",
     "paper_current",

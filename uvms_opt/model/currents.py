@@ -2,6 +2,12 @@
 
 Currents are irrotational; each model returns the linear velocity (3,) [m/s]
 and acceleration (3,) [m/s²] in NED at time t [s].
+
+A model of the form ``v_c,i(t) = mean_i + amplitude_i cos(omega_i t)`` also
+gives its :meth:`CurrentModel.coefficients`, so that the compiled plant
+integration (:func:`uvms_opt.model.integration.integrate_period`) evaluates it
+inside the kernel; any other model returns None there and is integrated by
+the (slower, same-result) Python path.
 """
 
 from __future__ import annotations
@@ -16,6 +22,10 @@ from ..exceptions import DimensionError
 __all__ = ["ConstantCurrent", "CurrentModel", "NoCurrent", "SinusoidalCurrent", "paper_current"]
 
 
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 def _vec3(x: object, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape != (3,):
@@ -24,7 +34,11 @@ def _vec3(x: object, name: str) -> np.ndarray:
 
 
 class CurrentModel(ABC):
-    """A current velocity field, uniform in space."""
+    """A current velocity field, uniform in space.
+
+    Subclasses implement :meth:`velocity` and :meth:`acceleration`; those that
+    are constant or sinusoidal per axis also override :meth:`coefficients`.
+    """
 
     @abstractmethod
     def velocity(self, t: float) -> np.ndarray:
@@ -33,6 +47,20 @@ class CurrentModel(ABC):
     @abstractmethod
     def acceleration(self, t: float) -> np.ndarray:
         """Its time derivative, shape (3,) [m/s²]."""
+
+    def coefficients(self) -> np.ndarray | None:
+        """The current as ``v_c,i(t) = mean_i + amplitude_i cos(omega_i t)``, if it is one.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Rows ``mean`` [m/s], ``amplitude`` [m/s], ``omega`` [rad/s], shape
+            (3, 3) (row, NED axis); then ``velocity(t)`` and ``acceleration(t)``
+            must equal that form and its derivative. None (the default) when
+            the model has no such form: integrators then call
+            :meth:`velocity` and :meth:`acceleration` from Python.
+        """
+        return None
 
 
 class NoCurrent(CurrentModel):
@@ -43,6 +71,9 @@ class NoCurrent(CurrentModel):
 
     def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
         return np.zeros(3)
+
+    def coefficients(self) -> np.ndarray:  # noqa: D102
+        return np.zeros((3, 3))
 
 
 class ConstantCurrent(CurrentModel):
@@ -56,6 +87,9 @@ class ConstantCurrent(CurrentModel):
 
     def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
         return np.zeros(3)
+
+    def coefficients(self) -> np.ndarray:  # noqa: D102
+        return np.array([self.v_c, _ZERO3, _ZERO3])
 
 
 class SinusoidalCurrent(CurrentModel):
@@ -79,6 +113,9 @@ class SinusoidalCurrent(CurrentModel):
 
     def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
         return -self.amplitude * self.omega * np.sin(self.omega * t)
+
+    def coefficients(self) -> np.ndarray:  # noqa: D102
+        return np.array([self.mean, self.amplitude, self.omega])
 
 
 def paper_current() -> SinusoidalCurrent:
