@@ -15,7 +15,7 @@ import numpy as np
 
 from .exceptions import ParameterError
 
-__all__ = ["choice", "number", "table", "vector"]
+__all__ = ["choice", "flag", "number", "table", "vector"]
 
 
 def table(d: Mapping[str, Any], key: str, path: str = "") -> Mapping[str, Any]:
@@ -55,3 +55,11 @@ def choice(d: Mapping[str, Any], key: str, choices: tuple[str, ...], path: str) 
     if v not in choices:
         raise ParameterError(f"{path}.{key}", f"expected one of {list(choices)}, got {v!r}")
     return str(v)
+
+
+def flag(d: Mapping[str, Any], key: str, path: str) -> bool:
+    """``d[key]`` as a boolean (TOML ``true``/``false``)."""
+    v = d.get(key)
+    if not isinstance(v, bool):
+        raise ParameterError(f"{path}.{key}", f"expected true or false, got {v!r}")
+    return v

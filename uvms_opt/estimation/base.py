@@ -66,4 +66,3 @@ class Estimator(ABC):
         """:meth:`predict` with τ applied over the past period, then :meth:`correct` with z."""
         self.predict(tau)
         return self.correct(z)
-

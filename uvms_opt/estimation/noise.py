@@ -56,7 +56,7 @@ class MeasurementNoise:
         return self.mean + self.sigma * rng.standard_normal(self.mean.shape[0])
 
     def measure(self, xi: npt.ArrayLike, rng: np.random.Generator) -> np.ndarray:
-        """z = ξ + noise (6+n,)."""
+        """Z = ξ + noise (6+n,)."""
         return np.asarray(xi, dtype=float) + self.sample(rng)
 
 
