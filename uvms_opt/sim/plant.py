@@ -1,0 +1,125 @@
+"""The true plant of a run (SPEC §9): what the controller's nominal model does not know.
+
+Perturbed inertia and hydrodynamics, the payload at the end-effector, the
+ocean current, thruster lag and efficiency and the actuator bounds, integrated
+by :func:`~uvms_opt.model.integration.integrate_period` with the command held
+over each control period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..model.currents import CurrentModel, NoCurrent, paper_current
+from ..model.integration import integrate_period
+from ..model.parameters import UVMSParameters
+from ..model.uvms import UVMSModel
+from .scenario import PlantConfig
+
+__all__ = ["Plant", "actuation_parameters", "plant_parameters"]
+
+
+def actuation_parameters(params: UVMSParameters, config: PlantConfig) -> UVMSParameters:
+    """``params`` with the scenario's thruster lag, efficiency and actuator bounds."""
+    thrusters = replace(
+        params.thrusters,
+        max_thrust=config.max_thrust,
+        time_constant=config.time_constant,
+        efficiency=config.efficiency,
+    )
+    manipulator = replace(params.manipulator, max_torque=config.max_torque)
+    return replace(params, thrusters=thrusters, manipulator=manipulator)
+
+
+def plant_parameters(
+    nominal: UVMSParameters, config: PlantConfig, rng: np.random.Generator
+) -> UVMSParameters:
+    """The true plant's parameters: uncertainty, payload and actuation of ``config``.
+
+    The random-sign uncertainty draws from ``rng`` (the run's generator).
+    """
+    params = actuation_parameters(nominal, config)
+    if config.uncertainty > 0.0:
+        signs = rng if config.uncertainty_mode == "random" else None
+        params = params.perturbed(config.uncertainty, signs)
+    if config.payload_mass > 0.0 or config.payload_net_weight != 0.0:
+        params = params.with_payload(config.payload_mass, config.payload_net_weight)
+    return params
+
+
+class Plant:
+    """The true UVMS, advanced one control period at a time.
+
+    Parameters
+    ----------
+    model
+        The true model (see :func:`plant_parameters`).
+    current
+        The ocean current.
+    period
+        Control period [s].
+    substeps
+        RK4 steps per period.
+    xi, zeta
+        Initial state (6+n,).
+
+    Attributes
+    ----------
+    xi, zeta
+        The state now.
+    thrust
+        Delivered thruster forces now (5,) [N].
+    f_td
+        Delivered F_td now (5+n,) [N, N·m].
+    """
+
+    def __init__(
+        self,
+        model: UVMSModel,
+        current: CurrentModel,
+        period: float,
+        substeps: int,
+        xi: np.ndarray,
+        zeta: np.ndarray,
+    ) -> None:
+        self.model = model
+        self.current = current
+        self.period = float(period)
+        self.substeps = int(substeps)
+        self.xi = np.array(xi, dtype=float)
+        self.zeta = np.array(zeta, dtype=float)
+        self.thrust = np.zeros(model.thrusters.n_thrusters)
+        self.f_td = np.zeros(model.thrusters.n_inputs)
+
+    @classmethod
+    def from_config(
+        cls,
+        nominal: UVMSParameters,
+        config: PlantConfig,
+        period: float,
+        rng: np.random.Generator,
+        xi: np.ndarray,
+        zeta: np.ndarray,
+    ) -> Plant:
+        """The plant of a scenario's ``[plant]`` table."""
+        model = UVMSModel(plant_parameters(nominal, config, rng))
+        current = paper_current() if config.current == "paper" else NoCurrent()
+        return cls(model, current, period, config.substeps, xi, zeta)
+
+    def step(self, t: float, f_command: np.ndarray) -> None:
+        """Advance from t over one period with the actuator command F_td,cmd (5+n,) held."""
+        r = integrate_period(
+            self.model, t, self.xi, self.zeta, self.thrust, f_command, self.period,
+            self.substeps, self.current,
+        )  # fmt: skip
+        self.xi, self.zeta, self.thrust, self.f_td = r.xi, r.zeta, r.thrust, r.f_td
+
+    def acceleration(self, t: float) -> np.ndarray:
+        """ζ̇ (6+n,) of the plant now, with the delivered forces and the current at t."""
+        tau = self.model.thrusters.B @ self.f_td
+        c = self.current
+        return self.model.forward_dynamics(
+            self.xi, self.zeta, tau, c.velocity(t), c.acceleration(t)
+        )

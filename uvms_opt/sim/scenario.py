@@ -1,0 +1,218 @@
+"""A scenario: everything one closed-loop run needs, validated from one TOML table.
+
+The shipped scenarios ``line`` and ``circle`` (``uvms_opt/data/scenarios``)
+hold the paper's study (SPEC §9); a user passes the path of their own TOML
+file in the same layout, or the ``config`` saved with a run (JSON) to repeat
+it exactly. Tables:
+
+``[trajectory]``, ``[planner]``
+    The reference and the closed-form planner (:class:`~uvms_opt.planning.PlannerConfig`);
+    ``planner.dt`` is the control, estimation and planning period.
+``[controller]``
+    Gains (:class:`~uvms_opt.control.ControllerConfig`).
+``[estimator]``
+    EKF covariances (:class:`~uvms_opt.estimation.EkfConfig`).
+``[plant]``
+    The true plant: uncertainty, payload, current, thrusters, integration.
+``[sensors]``
+    Measurement noise and dropout.
+``seed``
+    The seed of the one generator every random draw comes from.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.config import ControllerConfig
+from ..estimation.config import EkfConfig
+from ..estimation.noise import MeasurementNoise
+from ..exceptions import ConfigError, ParameterError
+from ..planning.config import PlannerConfig, load_scenario
+from ..validation import choice, number, table
+
+__all__ = ["PlantConfig", "Scenario", "SensorConfig", "load"]
+
+_CURRENTS = ("paper", "none")
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """The true plant of SPEC §9.
+
+    Attributes
+    ----------
+    uncertainty
+        Relative error of every inertia, added-mass, drag and lift parameter [-].
+    uncertainty_mode
+        ``"plus"`` (all +uncertainty) or ``"random"`` (sign per parameter, seeded).
+    payload_mass, payload_net_weight
+        The payload at the end-effector [kg], [N] (unknown to the controller).
+    current
+        ``"paper"`` ((38)) or ``"none"``.
+    time_constant, efficiency
+        Thruster lag [s] and efficiency [-].
+    max_thrust, max_torque
+        Actuator bounds [N], [N·m] (the plant's and the allocator's).
+    substeps
+        RK4 steps per control period.
+    """
+
+    uncertainty: float
+    uncertainty_mode: str
+    payload_mass: float
+    payload_net_weight: float
+    current: str
+    time_constant: float
+    efficiency: float
+    max_thrust: float
+    max_torque: float
+    substeps: int
+
+    @classmethod
+    def from_table(cls, d: Mapping[str, Any]) -> PlantConfig:
+        """Validated from the ``[plant]`` table."""
+        p = "plant"
+        substeps = number(d, "substeps", 1, 1000, p)
+        if substeps != int(substeps):
+            raise ParameterError(
+                "plant.substeps", f"must be an integer in [1, 1000], got {substeps}"
+            )
+        return cls(
+            uncertainty=number(d, "uncertainty", 0.0, 0.5, p),
+            uncertainty_mode=choice(d, "uncertainty_mode", ("plus", "random"), p),
+            payload_mass=number(d, "payload_mass", 0.0, 100.0, p),
+            payload_net_weight=number(d, "payload_net_weight", -1e3, 1e3, p),
+            current=choice(d, "current", _CURRENTS, p),
+            time_constant=number(d, "time_constant", 0.0, 10.0, p),
+            efficiency=number(d, "efficiency", 0.01, 1.0, p),
+            max_thrust=number(d, "max_thrust", 1e-3, 1e4, p),
+            max_torque=number(d, "max_torque", 1e-3, 1e4, p),
+            substeps=int(substeps),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SensorConfig:
+    """Measurement of ξ: noise and dropout.
+
+    Attributes
+    ----------
+    noise
+        Gaussian noise (mean and σ per coordinate).
+    dropout
+        Probability that a period's measurement is lost [-].
+    """
+
+    noise: MeasurementNoise
+    dropout: float
+
+    @classmethod
+    def from_table(cls, d: Mapping[str, Any], n_joints: int) -> SensorConfig:
+        """Validated from the ``[sensors]`` table (angles in degrees)."""
+        p = "sensors"
+        mean = [number(d, "position_mean", -1.0, 1.0, p)] * 3
+        mean += [np.radians(number(d, "attitude_mean_deg", -10.0, 10.0, p))] * 3
+        mean += [np.radians(number(d, "joint_mean_deg", -10.0, 10.0, p))] * n_joints
+        sigma = [number(d, "position_sigma", 0.0, 1.0, p)] * 3
+        sigma += [np.radians(number(d, "attitude_sigma_deg", 0.0, 10.0, p))] * 3
+        sigma += [np.radians(number(d, "joint_sigma_deg", 0.0, 10.0, p))] * n_joints
+        return cls(
+            MeasurementNoise(np.array(mean), np.array(sigma)),
+            number(d, "dropout", 0.0, 0.9, p),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name
+        The scenario's name.
+    seed
+        Seed of the run's generator.
+    duration
+        Length of the run [s] (the trajectory's, unless set).
+    planner, controller, estimator, plant, sensors
+        The validated tables.
+    table
+        The resolved raw table (what a saved run records, to be repeated).
+    """
+
+    name: str
+    seed: int
+    duration: float | None
+    planner: PlannerConfig
+    controller: ControllerConfig
+    estimator: EkfConfig
+    plant: PlantConfig
+    sensors: SensorConfig
+    table: Mapping[str, Any]
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self.planner.dt
+
+    @classmethod
+    def from_table(cls, d: Mapping[str, Any], n_joints: int = 3) -> Scenario:
+        """Validate a whole scenario table."""
+        n_dof = 6 + n_joints
+        seed = d.get("seed")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
+        name = d.get("name")
+        if not isinstance(name, str) or not name:
+            raise ParameterError("name", f"expected a non-empty string, got {name!r}")
+        duration = None
+        if "duration" in d:
+            duration = number(d, "duration", 0.0, 1e5, "scenario")
+        return cls(
+            name=name,
+            seed=seed,
+            duration=duration,
+            planner=PlannerConfig.from_scenario(d),
+            controller=ControllerConfig.from_scenario(d, n_dof),
+            estimator=EkfConfig.from_table(table(d, "estimator"), n_dof),
+            plant=PlantConfig.from_table(table(d, "plant")),
+            sensors=SensorConfig.from_table(table(d, "sensors"), n_joints),
+            table=d,
+        )
+
+
+def _merge(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> Scenario:
+    """A shipped scenario, a TOML file, or a saved run's ``config.json``, with ``changes``.
+
+    ``changes`` is a nested table merged over the file's (e.g.
+    ``{"plant": {"current": "none"}}``).
+    """
+    path = Path(str(name_or_path))
+    if path.suffix == ".json" and path.is_file():
+        try:
+            raw = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ConfigError("scenario", f"{path}: cannot read: {exc}") from exc
+        raw = raw.get("scenario", raw) if isinstance(raw, dict) else raw
+        if not isinstance(raw, dict):
+            raise ConfigError("scenario", f"{path}: expected a JSON object")
+    else:
+        raw = load_scenario(name_or_path)
+    return Scenario.from_table(_merge(raw, changes or {}))
