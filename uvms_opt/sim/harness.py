@@ -130,7 +130,7 @@ def simulate(
     res = allocate_result(method, scenario.name, n, m, model.thrusters.n_inputs)
     res.config = {
         "scenario": dict(scenario.table),
-        "method": {
+        "components": {
             "planner": planner, "controller": controller,
             "allocator": allocator, "estimator": estimator,
         },

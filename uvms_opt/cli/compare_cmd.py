@@ -1,0 +1,65 @@
+"""``uvms-opt compare``: the paper's comparison on the line, the circle, or both."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from ..planning.config import SCENARIOS
+from ..sim import load
+from ..sim.compare import PAPER_METHODS, compare, markdown, parse_method
+from ..sim.figures import actuators_png, effort_png, errors_png, paths_png
+from ..sim.result import SimulationResult
+from ..sim.storage import save_run
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> None:
+    """Register the subcommand."""
+    p = sub.add_parser("compare", help="the paper's comparison (Table 6, Figures 6-13)")
+    p.add_argument("--scenario", default="all", help="line, circle, all, or a scenario TOML path")
+    p.add_argument(
+        "--methods", default=",".join(PAPER_METHODS),
+        help="comma-separated <controller>_<planner>[_<allocator>] names",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--no-series", action="store_true", help="skip the per-run Parquet files")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compare, then write ``comparison.json``, ``comparison.md``, figures and the runs."""
+    names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
+    scenarios = [load(n) for n in names]  # validated before anything runs or is written
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for m in methods:
+        parse_method(m)
+    out = Path(args.out)
+    runs: dict[str, dict[str, SimulationResult]] = {}
+
+    def keep(res: SimulationResult) -> None:
+        runs.setdefault(res.scenario, {})[res.method] = res
+        if not args.no_series:
+            save_run(res, out / "runs")
+
+    result = compare(scenarios, methods, progress=lambda line: print(line, flush=True), keep=keep)
+    for name, by_method in runs.items():
+        for kind, fig in (
+            ("paths", paths_png), ("errors", errors_png),
+            ("effort", effort_png), ("actuators", actuators_png),
+        ):  # fmt: skip
+            atomic_write_bytes(out / f"{name}_{kind}.png", fig(by_method, f"{name}: {kind}"))
+    atomic_write_json(out / "comparison.json", result)
+    atomic_write_text(out / "comparison.md", markdown(result))
+    print(markdown(result))
+    print(f"wrote {out / 'comparison.json'}, {out / 'comparison.md'} and the figures")
+    bad = [
+        f"{sc}/{m}"
+        for sc, e in result["scenarios"].items()
+        for m, st in e["status"].items()
+        if st != "ok"
+    ]
+    return 1 if bad else 0

@@ -1,0 +1,149 @@
+"""The paper's comparison (Table 6): several methods on the line and the circle.
+
+:func:`compare` runs each method of :data:`PAPER_METHODS` on each scenario
+and returns the ``comparison.json`` structure of issue 5; :func:`markdown`
+renders it beside the paper's claimed percentages (SPEC §10).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .harness import simulate
+from .metrics import METRIC_UNITS, metrics
+from .result import SimulationResult
+from .scenario import Scenario
+
+__all__ = ["PAPER_CLAIMS", "PAPER_METHODS", "Method", "compare", "markdown", "parse_method"]
+
+Method = tuple[str, str, str]
+"""(controller, planner, allocator)."""
+
+PAPER_METHODS: tuple[str, ...] = ("proposed_c1", "hinf_ekf_c1", "proposed_c2", "idc_c1")
+"""The paper's three methods and the proposed law without its fuzzy term (ablation)."""
+
+PAPER_CLAIMS: dict[str, dict[str, float]] = {
+    "line": {"energy_c1_vs_c2": 48.0, "iae_pos_vs_hinf": 57.7, "iae_ori_vs_hinf": 24.4},
+    "circle": {"energy_c1_vs_c2": 6.0, "iae_pos_vs_hinf": 65.6, "iae_ori_vs_hinf": 36.5},
+}
+"""The paper's claimed reductions [%] (SPEC §10): c1 against c2 energy; proposed c1
+against H∞-EKF c1 position and orientation error integrals."""
+
+_METRICS = (
+    "iae_pos", "iae_ori", "energy", "work", "max_thrust", "max_torque",
+    "max_thrust_demand", "max_torque_demand", "time_at_bound", "sim_s", "wall_s",
+)  # fmt: skip
+
+
+def parse_method(name: str) -> Method:
+    """``<controller>_<planner>[_<allocator>]`` → (controller, planner, allocator)."""
+    from ..control.config import CONTROLLERS
+    from ..exceptions import ParameterError
+    from .harness import ALLOCATORS, PLANNERS
+
+    for ctrl in sorted(CONTROLLERS, key=len, reverse=True):
+        if name.startswith(ctrl + "_"):
+            rest = name[len(ctrl) + 1 :].split("_")
+            planner = rest[0]
+            allocator = rest[1] if len(rest) > 1 else "pinv"
+            if planner in PLANNERS and allocator in ALLOCATORS and len(rest) <= 2:
+                return ctrl, planner, allocator
+    raise ParameterError(
+        "method",
+        f"{name!r} is not <controller>_<planner>[_<allocator>] with controller in "
+        f"{list(CONTROLLERS)}, planner in {list(PLANNERS)}, allocator in {list(ALLOCATORS)}",
+    )
+
+
+def _reduction(ours: float, theirs: float) -> float:
+    """(theirs − ours)/theirs in % (positive: ours is lower)."""
+    return 100.0 * (theirs - ours) / theirs if theirs != 0.0 else float("nan")
+
+
+def compare(
+    scenarios: Sequence[Scenario],
+    methods: Sequence[str] = PAPER_METHODS,
+    progress: Callable[[str], None] | None = None,
+    keep: Callable[[SimulationResult], None] | None = None,
+) -> dict[str, Any]:
+    """Run ``methods`` on ``scenarios``; the ``comparison.json`` structure.
+
+    ``progress`` receives one line per method start and per 10 % of a run;
+    ``keep`` receives every result (to save its time series or plot it).
+    """
+    parsed = {m: parse_method(m) for m in methods}
+    out: dict[str, Any] = {"units": {k: METRIC_UNITS[k] for k in _METRICS}, "scenarios": {}}
+    for sc in scenarios:
+        entry: dict[str, Any] = {"methods": {}, "status": {}}
+        for name, (ctrl, planner, alloc) in parsed.items():
+            if progress is not None:
+                progress(f"{sc.name}: {name} ...")
+
+            def tick(frac: float, label: str = f"{sc.name}: {name}") -> None:
+                if progress is not None:
+                    progress(f"  {label} {100 * frac:3.0f} %")
+
+            res = simulate(sc, planner, ctrl, alloc, progress=tick)
+            m = metrics(res)
+            entry["methods"][name] = {k: m[k] for k in _METRICS}
+            entry["status"][name] = res.status if res.ok else f"{res.status}: {res.message}"
+            if keep is not None:
+                keep(res)
+        entry["findings"] = _findings(entry["methods"], PAPER_CLAIMS.get(sc.name, {}))
+        out["scenarios"][sc.name] = entry
+    return out
+
+
+def _findings(methods: dict[str, dict[str, float]], claims: dict[str, float]) -> dict[str, Any]:
+    f: dict[str, Any] = {}
+    if "proposed_c1" in methods and "proposed_c2" in methods:
+        f["energy_c1_vs_c2"] = _reduction(
+            methods["proposed_c1"]["energy"], methods["proposed_c2"]["energy"]
+        )
+    if "proposed_c1" in methods and "hinf_ekf_c1" in methods:
+        for key in ("iae_pos", "iae_ori"):
+            f[f"{key}_vs_hinf"] = _reduction(
+                methods["proposed_c1"][key], methods["hinf_ekf_c1"][key]
+            )
+    if "proposed_c1" in methods:
+        p = methods["proposed_c1"]
+        # delivered forces are clipped by construction: the claim is about the demand B⁺u_c
+        f["proposed_c1_within_bounds"] = bool(
+            p["max_thrust_demand"] <= 60.0 and p["max_torque_demand"] <= 3.0
+        )
+    return {"measured_reduction_pct": f, "paper_claim_pct": claims}
+
+
+def markdown(comparison: dict[str, Any]) -> str:
+    """The comparison as Markdown tables, with the paper's claims beside the measurements."""
+    units = comparison["units"]
+    lines = ["# Comparison (SPEC §10)", ""]
+    for name, entry in comparison["scenarios"].items():
+        lines += [f"## {name}", ""]
+        head = "| method | " + " | ".join(f"{k} [{units[k]}]" for k in _METRICS) + " | status |"
+        lines += [head, "|" + "---|" * (len(_METRICS) + 2)]
+        for method, m in entry["methods"].items():
+            vals = " | ".join(f"{m[k]:.4g}" for k in _METRICS)
+            lines.append(f"| {method} | {vals} | {entry['status'][method]} |")
+        f = entry["findings"]
+        lines += ["", "| finding | measured | paper |", "|---|---|---|"]
+        claims = f["paper_claim_pct"]
+        labels = {
+            "energy_c1_vs_c2": "energy, proposed_c1 below proposed_c2 [%]",
+            "iae_pos_vs_hinf": "IAE_pos, proposed_c1 below hinf_ekf_c1 [%]",
+            "iae_ori_vs_hinf": "IAE_ori, proposed_c1 below hinf_ekf_c1 [%]",
+        }
+        for key, label in labels.items():
+            if key in f["measured_reduction_pct"]:
+                paper = claims.get(key)
+                ptxt = f"{paper:.1f}" if paper is not None else "—"
+                lines.append(f"| {label} | {f['measured_reduction_pct'][key]:.1f} | {ptxt} |")
+        if "proposed_c1_within_bounds" in f["measured_reduction_pct"]:
+            ok = f["measured_reduction_pct"]["proposed_c1_within_bounds"]
+            lines.append(
+                f"| proposed_c1's demand B⁺u_c within ±60 N / ±3 N·m | {'yes' if ok else 'no'} "
+                "| yes |"
+            )
+        lines.append("")
+    return "\n".join(lines)
