@@ -11,7 +11,7 @@ mass ``I_a[b]`` at its frame origin (SPEC §5):
   current, A_c the current's acceleration seen in the body frame.
 * :func:`mass_matrix` — composite rigid-body algorithm on ``I_rb + I_a``.
 * :func:`forward_dynamics` — ``ζ̇ = M^{-1} (τ − n)`` with n the inverse
-  dynamics at ζ̇ = 0.
+  dynamics at ζ̇ = 0, solved by Cholesky.
 
 ``restoring`` rows are point forces ``(body, f_down [N], x, y, z [m])``:
 weight (positive) or buoyancy (negative) acting along NED z at a point of the
@@ -20,22 +20,21 @@ body. ``link_hydro`` rows are ``(length, diameter, C_d, C_x)`` of links 1..n.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
-from .hydrodynamics import link_drag, vehicle_damping
+from .hydrodynamics import link_drag_into, vehicle_damping_into
 from .kinematics import relative_poses
 from .rotations import rzyx
 from .spatial import (
-    congruence6,
-    cross3,
-    cross_force,
-    mm3,
-    motion_transform,
-    mtv3,
-    mtv6,
-    mv3,
-    mv6,
+    add_congruence6,
+    add_wrench_to_parent,
+    inertial_wrench,
+    motion_to_child,
+    motion_transform_into,
+    mtv6_into,
 )
 
 __all__ = ["forward_dynamics", "inverse_dynamics", "mass_matrix"]
@@ -59,67 +58,91 @@ def _newton_euler(
     rho: float,
     strips: int,
 ) -> np.ndarray:
-    """Newton–Euler pass on precomputed relative poses (see :func:`inverse_dynamics`)."""
+    """Newton–Euler pass on precomputed relative poses (see :func:`inverse_dynamics`).
+
+    The outward pass carries the twist V, acceleration A and rotation R_b^I of
+    one body at a time, updated in place from parent to child, and computes each
+    body's wrench as soon as its motion is known; the inward pass adds the
+    wrenches into the parents. Besides τ, one call allocates only the wrenches
+    (n + 1, 6), a (5, 6) scratch block and R_B^I.
+    """
     n = xi.shape[0] - 6
     nb = n + 1
-    twist = np.empty((nb, 6))
-    accel = np.empty((nb, 6))
-    rot = np.empty((nb, 3, 3))
-    twist[0] = zeta[:6]
-    accel[0] = zeta_dot[:6]
-    rot[0] = rzyx(xi[3], xi[4], xi[5])
-    for k in range(1, nb):
-        r, p = rel_r[k - 1], rel_p[k - 1]
-        qd, qdd = zeta[5 + k], zeta_dot[5 + k]
-        v_p, w_p = twist[k - 1, :3], twist[k - 1, 3:]
-        a_p, al_p = accel[k - 1, :3], accel[k - 1, 3:]
-        w = mtv3(r, w_p)
-        v = mtv3(r, v_p + cross3(w_p, p))
-        al = mtv3(r, al_p)
-        a = mtv3(r, a_p + cross3(al_p, p))
-        # + S q̈ + (V ×) S q̇ with S = [0; e_z]
-        al[0] += w[1] * qd
-        al[1] -= w[0] * qd
-        al[2] += qdd
-        a[0] += v[1] * qd
-        a[1] -= v[0] * qd
-        w[2] += qd
-        twist[k, :3] = v
-        twist[k, 3:] = w
-        accel[k, :3] = a
-        accel[k, 3:] = al
-        rot[k] = mm3(rot[k - 1], r)
-
-    wrench = np.empty((nb, 6))
+    tau = np.empty(6 + n)
+    wrench = np.empty((nb, 6))  # F_b in body-b coordinates
+    work = np.empty((5, 6))
+    twist, accel, twist_r, accel_r, f_h = work[0], work[1], work[2], work[3], work[4]
+    rot = rzyx(xi[3], xi[4], xi[5])  # R_b^I of the current body b
+    for i in range(6):
+        twist[i] = zeta[i]
+        accel[i] = zeta_dot[i]
     for b in range(nb):
-        vc_b = mtv3(rot[b], v_c)
-        w_b = twist[b, 3:]
-        twist_r = twist[b].copy()
-        twist_r[:3] -= vc_b
-        accel_r = accel[b].copy()
-        accel_r[:3] -= mtv3(rot[b], v_c_dot) - cross3(w_b, vc_b)
-        f = mv6(I_rb[b], accel[b]) + cross_force(twist[b], mv6(I_rb[b], twist[b]))
-        f += mv6(I_a[b], accel_r) + cross_force(twist_r, mv6(I_a[b], twist_r))
+        if b > 0:  # parent b − 1 → body b
+            r, p = rel_r[b - 1], rel_p[b - 1]
+            qd, qdd = zeta[5 + b], zeta_dot[5 + b]
+            motion_to_child(r, p, twist)
+            motion_to_child(r, p, accel)
+            # + S q̈ + (V ×) S q̇ with S = [0; e_z]
+            accel[3] += twist[4] * qd
+            accel[4] -= twist[3] * qd
+            accel[5] += qdd
+            accel[0] += twist[1] * qd
+            accel[1] -= twist[0] * qd
+            twist[5] += qd
+            for i in range(3):  # R_b^I = R_{b-1}^I R, row i from row i
+                c0, c1, c2 = rot[i, 0], rot[i, 1], rot[i, 2]
+                for j in range(3):
+                    rot[i, j] = c0 * r[0, j] + c1 * r[1, j] + c2 * r[2, j]
+
+        # Motion relative to the water: V_r = V − [Rᵀ v_c; 0],
+        # A_r = A − [Rᵀ v̇_c − ω × Rᵀ v_c; 0] (the current's acceleration seen in {b}).
+        w0, w1, w2 = twist[3], twist[4], twist[5]
+        vc0 = rot[0, 0] * v_c[0] + rot[1, 0] * v_c[1] + rot[2, 0] * v_c[2]
+        vc1 = rot[0, 1] * v_c[0] + rot[1, 1] * v_c[1] + rot[2, 1] * v_c[2]
+        vc2 = rot[0, 2] * v_c[0] + rot[1, 2] * v_c[1] + rot[2, 2] * v_c[2]
+        ac0 = rot[0, 0] * v_c_dot[0] + rot[1, 0] * v_c_dot[1] + rot[2, 0] * v_c_dot[2]
+        ac1 = rot[0, 1] * v_c_dot[0] + rot[1, 1] * v_c_dot[1] + rot[2, 1] * v_c_dot[2]
+        ac2 = rot[0, 2] * v_c_dot[0] + rot[1, 2] * v_c_dot[1] + rot[2, 2] * v_c_dot[2]
+        for i in range(6):
+            twist_r[i] = twist[i]
+            accel_r[i] = accel[i]
+        twist_r[0] -= vc0
+        twist_r[1] -= vc1
+        twist_r[2] -= vc2
+        accel_r[0] -= ac0 - (w1 * vc2 - w2 * vc1)
+        accel_r[1] -= ac1 - (w2 * vc0 - w0 * vc2)
+        accel_r[2] -= ac2 - (w0 * vc1 - w1 * vc0)
+
+        f = wrench[b]
+        inertial_wrench(I_rb[b], twist, accel, f)
+        inertial_wrench(I_a[b], twist_r, accel_r, f_h)
+        for i in range(6):
+            f[i] += f_h[i]
         if b == 0:
-            f -= vehicle_damping(twist_r, D_quadratic, D_lift)
+            vehicle_damping_into(twist_r, D_quadratic, D_lift, f_h)
         else:
             h = link_hydro[b - 1]
-            f -= link_drag(twist_r, h[0], h[1], h[2], h[3], rho, strips)
-        wrench[b] = f
-    for i in range(restoring.shape[0]):
-        b = int(restoring[i, 0])
-        down = rot[b][2, :] * restoring[i, 1]  # NED +z force in body-b coordinates
-        wrench[b, :3] -= down
-        wrench[b, 3:] -= cross3(restoring[i, 2:5], down)
+            link_drag_into(twist_r, h[0], h[1], h[2], h[3], rho, strips, f_h)
+        for i in range(6):
+            f[i] -= f_h[i]
+        for i in range(restoring.shape[0]):
+            if int(restoring[i, 0]) != b:
+                continue
+            # the point force along NED +z, in body-b coordinates, at x
+            down, x = restoring[i, 1], restoring[i, 2:5]
+            d0, d1, d2 = rot[2, 0] * down, rot[2, 1] * down, rot[2, 2] * down
+            f[0] -= d0
+            f[1] -= d1
+            f[2] -= d2
+            f[3] -= x[1] * d2 - x[2] * d1
+            f[4] -= x[2] * d0 - x[0] * d2
+            f[5] -= x[0] * d1 - x[1] * d0
 
-    tau = np.empty(6 + n)
     for k in range(nb - 1, 0, -1):
         tau[5 + k] = wrench[k, 5]
-        r, p = rel_r[k - 1], rel_p[k - 1]
-        f_par = mv3(r, wrench[k, :3])
-        wrench[k - 1, :3] += f_par
-        wrench[k - 1, 3:] += mv3(r, wrench[k, 3:]) + cross3(p, f_par)
-    tau[:6] = wrench[0]
+        add_wrench_to_parent(rel_r[k - 1], rel_p[k - 1], wrench[k], wrench[k - 1])
+    for i in range(6):
+        tau[i] = wrench[0, i]
     return tau
 
 
@@ -156,29 +179,38 @@ def inverse_dynamics(
 
 @njit(cache=True)
 def _composite_inertia(rel_r: np.ndarray, rel_p: np.ndarray, I_total: np.ndarray) -> np.ndarray:
-    """Composite rigid-body algorithm on precomputed relative poses."""
+    """Composite rigid-body algorithm on precomputed relative poses.
+
+    Allocates the motion transforms (n + 1, 6, 6) (row 0, which body 0 does
+    not need, is the 6×6 scratch), the composite inertias and M.
+    """
     nb = rel_r.shape[0]  # n + 1 rows: bodies 1..n, then {E}
     n = nb - 1
-    x = np.empty((nb, 6, 6))
+    x = np.empty((nb, 6, 6))  # x[k]: motion transform from body k − 1 to body k
+    work = x[0]
     composite = I_total.copy()
     for k in range(1, nb):
-        x[k] = motion_transform(rel_r[k - 1], rel_p[k - 1])
+        motion_transform_into(rel_r[k - 1], rel_p[k - 1], x[k])
     for k in range(nb - 1, 0, -1):
-        composite[k - 1] += congruence6(x[k], composite[k])
+        add_congruence6(x[k], composite[k], work, composite[k - 1])
     m = np.zeros((6 + n, 6 + n))
     m[:6, :6] = composite[0]
     for k in range(1, nb):
-        f = composite[k][:, 5].copy()
+        # F = composite inertia times joint k's axis S = e_6, carried down to {B}
+        f, g = work[0], work[1]
+        for i in range(6):
+            f[i] = composite[k, i, 5]
         m[5 + k, 5 + k] = f[5]
         j = k
         while j > 1:
-            f = mtv6(x[j], f)
+            mtv6_into(x[j], f, g)
+            f, g = g, f
             j -= 1
             m[5 + k, 5 + j] = f[5]
             m[5 + j, 5 + k] = f[5]
-        f = mtv6(x[1], f)
-        m[5 + k, :6] = f
-        m[:6, 5 + k] = f
+        mtv6_into(x[1], f, g)
+        m[5 + k, :6] = g
+        m[:6, 5 + k] = g
     return m
 
 
@@ -193,6 +225,51 @@ def mass_matrix(
     """M(ξ) (6+n, 6+n), rigid and added mass, by the composite rigid-body algorithm."""
     rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
     return _composite_inertia(rel_r, rel_p, I_total)
+
+
+@njit(cache=True)
+def _cholesky_solve(m: np.ndarray, b: np.ndarray) -> bool:
+    """Solve M x = b in place for M (k, k) symmetric positive definite, b (k,).
+
+    Cholesky ``M = L Lᵀ`` on M's lower triangle (overwritten by L; the strict
+    upper triangle is not used), then ``x`` over ``b``. Returns False, with ``b``
+    untouched, if M or b is not finite or a pivot is not positive; the caller
+    then falls back to :func:`numpy.linalg.solve`. For the 9×9 M of the UVMS
+    this is about three times faster than LAPACK's LU through
+    ``np.linalg.solve`` (no copies, no pivoting) and agrees with it to rounding
+    (≈ 1e-14 relative at cond(M) ≈ 1e4).
+    """
+    k = b.shape[0]
+    for i in range(k):
+        if not math.isfinite(b[i]):
+            return False
+        for j in range(k):
+            if not math.isfinite(m[i, j]):
+                return False
+    for j in range(k):
+        d = m[j, j]
+        for c in range(j):
+            d -= m[j, c] * m[j, c]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        m[j, j] = d
+        for i in range(j + 1, k):
+            s = m[i, j]
+            for c in range(j):
+                s -= m[i, c] * m[j, c]
+            m[i, j] = s / d
+    for i in range(k):  # L y = b
+        s = b[i]
+        for c in range(i):
+            s -= m[i, c] * b[c]
+        b[i] = s / m[i, i]
+    for i in range(k - 1, -1, -1):  # Lᵀ x = y
+        s = b[i]
+        for c in range(i + 1, k):
+            s -= m[c, i] * b[c]
+        b[i] = s / m[i, i]
+    return True
 
 
 @njit(cache=True)
@@ -221,9 +298,14 @@ def forward_dynamics(
     (packed once per model, not summed per call).
     """
     rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
-    bias = _newton_euler(
-        xi, zeta, np.zeros_like(zeta), v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
+    rhs = _newton_euler(
+        xi, zeta, np.zeros(zeta.shape[0]), v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
         D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
-    m = _composite_inertia(rel_r, rel_p, I_total)
-    return np.linalg.solve(m, tau - bias)
+    for i in range(rhs.shape[0]):  # τ − n, in place of the bias n
+        rhs[i] = tau[i] - rhs[i]
+    if _cholesky_solve(_composite_inertia(rel_r, rel_p, I_total), rhs):
+        return rhs
+    # M or τ − n not finite, or M not positive definite: LAPACK's LU, which
+    # raises LinAlgError as before on non-finite or singular input.
+    return np.linalg.solve(_composite_inertia(rel_r, rel_p, I_total), rhs)

@@ -57,17 +57,22 @@ def relative_poses(
         theta = q[k] if k < n else 0.0
         ca, sa = math.cos(alpha), math.sin(alpha)
         ct, st = math.cos(theta), math.sin(theta)
-        r = np.empty((3, 3))  # Rx(α) Rz(θ)
+        r = rotations[k]  # Rx(α) Rz(θ)
         r[0, 0], r[0, 1], r[0, 2] = ct, -st, 0.0
         r[1, 0], r[1, 1], r[1, 2] = ca * st, ca * ct, -sa
         r[2, 0], r[2, 1], r[2, 2] = sa * st, sa * ct, ca
-        p = np.empty(3)
+        p = positions[k]
         p[0], p[1], p[2] = a, -sa * d, ca * d
-        if k == 0:
-            r = mm3(mount_rotation, r)
-            p = mount_position + mv3(mount_rotation, p)
-        rotations[k] = r
-        positions[k] = p
+    # Fold the mount into row 0: R ← R_0^B R, p ← p_0^B + R_0^B p, column by column
+    # (each column of R and p is read once, before it is overwritten).
+    mr, r, p = mount_rotation, rotations[0], positions[0]
+    for j in range(3):
+        c0, c1, c2 = r[0, j], r[1, j], r[2, j]
+        for i in range(3):
+            r[i, j] = mr[i, 0] * c0 + mr[i, 1] * c1 + mr[i, 2] * c2
+    p0, p1, p2 = p[0], p[1], p[2]
+    for i in range(3):
+        p[i] = mount_position[i] + (mr[i, 0] * p0 + mr[i, 1] * p1 + mr[i, 2] * p2)
     return rotations, positions
 
 
