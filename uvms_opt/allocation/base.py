@@ -80,7 +80,6 @@ class Allocator(ABC):
     def _result(self, u_c: np.ndarray, f_td: np.ndarray, changed: bool) -> AllocationResult:
         th = self.thrusters
         tau = th.B @ f_td
-        residual = np.where(th.actuated, u_c - tau, 0.0)
-        tol = 1e-9 * np.maximum(1.0, np.abs(th.upper))
-        saturated = (f_td >= th.upper - tol) | (f_td <= th.lower + tol)
+        residual = (u_c - tau) * th.actuated
+        saturated = (f_td >= th.upper) | (f_td <= th.lower)
         return AllocationResult(f_td, tau, residual, saturated, "saturated" if changed else "ok")

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from ..estimation.base import StateEstimate
 from ..exceptions import DimensionError, ParameterError
@@ -103,6 +104,13 @@ class TrackingGains:
         )
 
 
+@njit(cache=True)
+def _operational_force(M: np.ndarray, J: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Λ_E f = (J M^{-1} Jᵀ)^{-1} f (6,), for M (6+n, 6+n) and J (6, 6+n)."""
+    lam_inv = J @ np.linalg.solve(M, np.ascontiguousarray(J.T))  # (6, 6)
+    return np.linalg.solve(lam_inv, f)
+
+
 class TrackingController(Controller):
     """Feedback linearization (20), with IDC and the fuzzy compensator when given.
 
@@ -149,8 +157,7 @@ class TrackingController(Controller):
         """K_E e_E (6,): the end-effector wrench of the law, before Jᵀ."""
         f = self.gains.k_E * e_E
         if self.gains.ee_scaling == "operational":
-            lam_inv = jac @ np.linalg.solve(M, jac.T)  # J M^{-1} Jᵀ (6, 6)
-            f = np.linalg.solve(lam_inv, f)
+            f = _operational_force(M, jac, f)
         return f
 
     def compute(  # noqa: D102

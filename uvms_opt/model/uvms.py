@@ -215,6 +215,11 @@ class UVMSModel:
         out[:, 3, 3] = 1.0
         return out
 
+    def end_effector_pose(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector rotation R_E (3, 3) and position p_E (3,) in NED."""
+        rot, pos = self._frames(xi)
+        return rot[-1], pos[-1]
+
     def forward_kinematics(self, xi: np.ndarray) -> np.ndarray:
         """End-effector pose in NED as a 4×4 homogeneous matrix."""
         return self.frame_poses(xi)[-1]

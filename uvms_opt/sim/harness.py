@@ -18,6 +18,7 @@ seeded by the scenario.
 
 from __future__ import annotations
 
+import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import replace
@@ -71,11 +72,12 @@ def _allocator(name: str, model: UVMSModel) -> Allocator:
 
 
 def _estimator(
-    scenario: Scenario, model: UVMSModel, augment: bool, xi0: np.ndarray
+    scenario: Scenario, model: UVMSModel, controller: str, xi0: np.ndarray
 ) -> ExtendedKalmanFilter:
-    cfg = scenario.estimator
+    cfg = scenario.estimator_for(controller)
     # R from the sensor noise the scenario declares, floored so that it stays definite.
     r = np.maximum(scenario.sensors.noise.sigma, cfg.sigma_floor) ** 2
+    augment = controller == "hinf_ekf" or cfg.augment
     return cfg.build(model, scenario.dt, r, augment, xi0)
 
 
@@ -121,6 +123,7 @@ def simulate(
     duration = scenario.duration if scenario.duration is not None else None
     plan = planner_obj.run(xi0, duration)
     traj = planner_obj.trajectory.evaluate_many(plan.time)
+    ref_rot = np.ascontiguousarray(traj.rotation)
     ctrl = build_controller(controller, model, scenario.controller, dt)
     noise, dropout = scenario.sensors.noise, scenario.sensors.dropout
 
@@ -142,8 +145,7 @@ def simulate(
     z0 = noise.measure(plant.xi, rng)
     est: Estimator | None = None
     if estimator == "ekf":
-        augment = controller == "hinf_ekf" or scenario.estimator.augment
-        est = _estimator(scenario, model, augment, z0)
+        est = _estimator(scenario, model, controller, z0)
     tau_prev = np.zeros(m)
     B = model.thrusters.B
     report = max(1, n // 10)
@@ -158,14 +160,12 @@ def simulate(
         res.tau_delivered[k] = B @ plant.f_td
         zeta_dot = plant.acceleration(t)
         res.delta_true[k] = model.inverse_dynamics(xi, zeta, zeta_dot) - tau_prev
-        pose = plant.model.forward_kinematics(xi)
-        res.ee_position[k] = pose[:3, 3]
+        rot_e, pos_e = plant.model.end_effector_pose(xi)
+        res.ee_position[k] = pos_e
         res.ee_reference[k] = traj.position[k]
-        res.ee_error_position[k] = np.linalg.norm(pose[:3, 3] - traj.position[k])
-        res.ee_error_orientation[k] = np.linalg.norm(
-            rotation_log(np.ascontiguousarray(traj.rotation[k].T @ pose[:3, :3]))
-        )
-        speed = float(np.linalg.norm(zeta))
+        res.ee_error_position[k] = math.dist(pos_e, traj.position[k])
+        res.ee_error_orientation[k] = math.hypot(*rotation_log(ref_rot[k].T @ rot_e))
+        speed = math.sqrt(float(zeta @ zeta))
         if (
             not (np.isfinite(xi).all() and np.isfinite(speed))
             or speed > _MAX_SPEED
@@ -190,7 +190,7 @@ def simulate(
         else:
             estimate = est.step(z, tau_prev)
         ref = Reference(
-            plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], traj.rotation[k]
+            plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], ref_rot[k]
         )
         out = ctrl.compute(t, estimate, ref, tau_prev)
         a = alloc.allocate(out.u_c)

@@ -45,9 +45,10 @@ def metrics(result: SimulationResult) -> dict[str, Any]:
     compute time per control period.
     """
     t = result.time
-    if t.shape[0] < 2:
-        raise ValueError("a run needs at least two samples for its metrics")
-    dt = float(t[1] - t[0])
+    if t.shape[0] == 0:
+        raise ValueError("a run needs at least one sample for its metrics")
+    # One sample (a run that diverged in its first period): the integrals are 0.
+    dt = float(t[1] - t[0]) if t.shape[0] > 1 else 0.0
     f = result.f_delivered
     n_thrusters = f.shape[1] - (result.xi.shape[1] - 6)
     work_rate = np.abs(result.tau_delivered * result.zeta).sum(axis=1)

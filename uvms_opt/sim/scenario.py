@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.config import ControllerConfig
+from ..control.config import CONTROLLERS, ControllerConfig
 from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
@@ -142,7 +142,11 @@ class Scenario:
     duration
         Length of the run [s] (the trajectory's, unless set).
     planner, controller, estimator, plant, sensors
-        The validated tables.
+        The validated tables; ``estimator`` is the EKF of every controller
+        without its own ``[estimator.<controller>]`` sub-table.
+    estimators
+        The EKF settings per controller that has its own sub-table (each
+        method's estimator is tuned for its own best result, issue 5).
     table
         The resolved raw table (what a saved run records, to be repeated).
     """
@@ -156,6 +160,11 @@ class Scenario:
     plant: PlantConfig
     sensors: SensorConfig
     table: Mapping[str, Any]
+    estimators: Mapping[str, EkfConfig]
+
+    def estimator_for(self, controller: str) -> EkfConfig:
+        """The EKF settings of ``controller``."""
+        return self.estimators.get(controller, self.estimator)
 
     @property
     def dt(self) -> float:
@@ -172,6 +181,7 @@ class Scenario:
         name = d.get("name")
         if not isinstance(name, str) or not name:
             raise ParameterError("name", f"expected a non-empty string, got {name!r}")
+        est = table(d, "estimator")
         duration = None
         if "duration" in d:
             duration = number(d, "duration", 0.0, 1e5, "scenario")
@@ -181,10 +191,15 @@ class Scenario:
             duration=duration,
             planner=PlannerConfig.from_scenario(d),
             controller=ControllerConfig.from_scenario(d, n_dof),
-            estimator=EkfConfig.from_table(table(d, "estimator"), n_dof),
+            estimator=EkfConfig.from_table(est, n_dof),
             plant=PlantConfig.from_table(table(d, "plant")),
             sensors=SensorConfig.from_table(table(d, "sensors"), n_joints),
             table=d,
+            estimators={
+                name: EkfConfig.from_table({**est, **table(est, name, "estimator")}, n_dof)
+                for name in CONTROLLERS
+                if name in est
+            },
         )
 
 
