@@ -56,8 +56,21 @@ def tune(scenario: str, method: str, grid: dict[str, list[Any]]) -> list[dict[st
         controller = "hinf_ekf" if method == "hinf_ekf" else "proposed"
         r = simulate(sc, "c1", controller)
         m = metrics(r)
-        row = {**setting, "status": r.status, **{k: m[k] for k in (
-            "iae_pos", "iae_ori", "energy", "time_at_bound", "max_thrust_demand", "sim_s")}}
+        row = {
+            **setting,
+            "status": r.status,
+            **{
+                k: m[k]
+                for k in (
+                    "iae_pos",
+                    "iae_ori",
+                    "energy",
+                    "time_at_bound",
+                    "max_thrust_demand",
+                    "sim_s",
+                )
+            },
+        }
         row["score"] = _score(m)
         print(json.dumps(row), flush=True)
         rows.append(row)

@@ -189,9 +189,7 @@ def simulate(
             estimate = est.correct(z)
         else:
             estimate = est.step(z, tau_prev)
-        ref = Reference(
-            plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], ref_rot[k]
-        )
+        ref = Reference(plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], ref_rot[k])
         out = ctrl.compute(t, estimate, ref, tau_prev)
         a = alloc.allocate(out.u_c)
         res.compute_time[k] = _time.perf_counter() - c0
