@@ -150,3 +150,26 @@ def test_plan_columns_and_integrals(plans):
     assert {"t", "xi_d.x", "zeta_d.q3_dot", "zeta_dot_d.r", "e_pos"} <= set(cols)
     i = p.integrals()
     assert i["int_zeta_sq"] > 0 and i["int_zeta_dot_sq"] > 0
+
+
+def test_static_roll_balances_the_restoring_moment(model: uvms_opt.UVMSModel) -> None:
+    from uvms_opt.planning.roll import StaticRoll
+
+    roll = StaticRoll(model)
+    xi, _ = model.initial_state()
+    assert abs(roll(xi)) < 1e-12  # arm in the plane of symmetry: no roll moment
+    xi[6:] = [0.51, -1.18, -0.386]  # the line plan's end: the arm swung out
+    phi = roll(xi)
+    assert np.degrees(phi) == pytest.approx(-1.10, abs=0.01)
+    xi[3] = phi
+    assert abs(roll.moment(xi)) < 1e-9
+
+
+def test_static_roll_plan_is_selectable_and_keeps_the_end_effector(
+    model: uvms_opt.UVMSModel,
+) -> None:
+    cfg = PlannerConfig.from_scenario(load_scenario("line"), roll="static")
+    plan = build_planner(model, cfg).run()
+    assert plan.ok
+    assert np.degrees(plan.xi[-1, 3]) == pytest.approx(-1.11, abs=0.02)
+    assert plan.error_position.max() < 1e-3

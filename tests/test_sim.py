@@ -176,7 +176,10 @@ def test_ideal_plant_error_comes_from_the_unactuated_roll(ideal_run, model):
     "configuration the arm's weight puts ~0.33 N·m on roll against a restoring stiffness "
     "of ~17 N·m/rad: the vehicle must roll ~-1.1 deg, which moves the end-effector ~15 mm; "
     "the J^T k_E e_E term recovers ~5 mm against the joint-space tracking of the roll-free "
-    "plan, leaving ~11 mm (EKF, IDC and fuzzy are inactive: delta = 0; see the test above)",
+    "plan, leaving ~11 mm (EKF, IDC and fuzzy are inactive: delta = 0; see the test above). "
+    "planner.roll = 'static' (plan at the restoring moment's roll) ends at 0.12 mm but "
+    "peaks at 20 mm: near q1 = 0 the roll-free J cannot turn the end-effector about x_B "
+    "and the plan answers the roll with a 2.4 deg pitch excursion (docs/model.md §8)",
 )
 def test_ideal_plant_tracks_within_1mm(ideal_run):
     assert ideal_run.ok

@@ -73,6 +73,9 @@ class PlannerConfig:
         ``"aligned"`` (SPEC's default) or ``"shifted"`` for the line row.
     w_reading
         ``"weight"`` (default) or ``"inverse"`` for the (40) matrix.
+    roll
+        ``"zero"`` (SPEC §6: the planned roll stays at its initial value) or
+        ``"static"`` (the roll the restoring moment imposes, :mod:`.roll`).
     """
 
     trajectory: str
@@ -86,6 +89,7 @@ class PlannerConfig:
     K_zeta: np.ndarray
     table5_reading: str = "aligned"
     w_reading: str = "weight"
+    roll: str = "zero"
 
     @classmethod
     def from_scenario(cls, scenario: Mapping[str, Any], **overrides: Any) -> PlannerConfig:
@@ -111,4 +115,5 @@ class PlannerConfig:
             K_zeta=vector(plan, "K_zeta", 9, 0.0, 1e3, p),
             table5_reading=reading,
             w_reading=choice(plan, "w_reading", ("weight", "inverse"), p),
+            roll=choice({"roll": plan.get("roll", "zero")}, "roll", ("zero", "static"), p),
         )

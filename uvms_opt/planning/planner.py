@@ -19,6 +19,7 @@ from ..model.kinematics import state_transform_inverse
 from ..model.uvms import UVMSModel
 from .closed_form import ClosedFormResolver, Variant, paper_motion_distribution
 from .config import PlannerConfig
+from .roll import StaticRoll
 from .schedules import AlphaSchedule
 from .tasks import (
     Configuration,
@@ -154,6 +155,10 @@ class ClosedLoopPlanner:
         Self-motion term of (7) (c1).
     dt
         Planning period [s].
+    roll
+        The roll the plan places the vehicle at (:class:`~.roll.StaticRoll`:
+        the restoring moment's equilibrium), or None to hold the roll at its
+        initial value (SPEC §6).
     """
 
     def __init__(
@@ -164,6 +169,7 @@ class ClosedLoopPlanner:
         secondary: CoordinationTask | None = None,
         self_motion: SelfMotionTask | None = None,
         dt: float = 0.02,
+        roll: StaticRoll | None = None,
     ) -> None:
         if not dt > 0.0:
             raise ParameterError("dt", f"must be > 0, got {dt}")
@@ -173,6 +179,7 @@ class ClosedLoopPlanner:
         self.secondary = secondary
         self.self_motion = self_motion
         self.dt = float(dt)
+        self.roll = roll
 
     @property
     def trajectory(self) -> Trajectory:
@@ -208,6 +215,8 @@ class ClosedLoopPlanner:
         last = n
         for k in range(n):
             t = time[k]
+            if self.roll is not None:
+                xi[3] = self.roll(xi)
             conf = Configuration.of(self.model, xi)
             e_E = self.primary.compute_error(conf, t)
             xis[k] = xi
@@ -263,4 +272,5 @@ def build_planner(
         )
     if variant in (Variant.C1, Variant.C1_EXPLICIT):
         self_motion = SelfMotionTask(config.K_zeta, AlphaSchedule(config.lam, config.t_s))
-    return ClosedLoopPlanner(model, resolver, primary, secondary, self_motion, config.dt)
+    roll = StaticRoll(model) if config.roll == "static" else None
+    return ClosedLoopPlanner(model, resolver, primary, secondary, self_motion, config.dt, roll)
