@@ -10,9 +10,9 @@ disturbance estimation:
 * hinf_ekf: the EKF's ``model_error`` and the random walk's ``disturbance_time``.
 
 The criterion is IAE_pos + IAE_ori·(1 m) (the paper's two tracking metrics,
-orientation weighted by a 1 m lever) among the settings whose demand stays
-within the actuator bounds at most 1 % of the time; the table printed (and
-written with ``--out``) lists every setting.
+orientation weighted by a 1 m lever) among the settings whose demand B⁺u_c
+never leaves the actuator bounds (the paper's claim for its method); the table
+printed (and written with ``--out``) lists every setting.
 """
 
 import argparse
@@ -26,14 +26,16 @@ from uvms_opt.sim import load, metrics, simulate
 PROPOSED_GRID = {
     "augment": [False, True],
     "model_error": [0.1, 1.0],
-    "T": [0.1, 0.2],
+    "T": [0.1, 0.2, 0.4],
     "rho_max": [0.0, 0.1, 0.3],
 }
 HINF_GRID = {"model_error": [0.1, 1.0], "disturbance_time": [1.0, 5.0, 20.0]}
 
 
-def _changes(setting: dict[str, Any]) -> dict[str, Any]:
+def _changes(setting: dict[str, Any], controller: str) -> dict[str, Any]:
     est = {k: setting[k] for k in ("augment", "model_error", "disturbance_time") if k in setting}
+    if controller == "hinf_ekf":  # the baseline's own filter is its [estimator.hinf_ekf] table
+        est = {"hinf_ekf": est}
     ctrl: dict[str, Any] = {}
     if "T" in setting:
         ctrl["T"] = setting["T"]
@@ -52,8 +54,8 @@ def tune(scenario: str, method: str, grid: dict[str, list[Any]]) -> list[dict[st
     keys = list(grid)
     for values in itertools.product(*(grid[k] for k in keys)):
         setting = dict(zip(keys, values, strict=True))
-        sc = load(scenario, _changes(setting))
         controller = "hinf_ekf" if method == "hinf_ekf" else "proposed"
+        sc = load(scenario, _changes(setting, controller))
         r = simulate(sc, "c1", controller)
         m = metrics(r)
         row = {
@@ -88,9 +90,7 @@ def main() -> int:
         for method, grid in (("proposed", PROPOSED_GRID), ("hinf_ekf", HINF_GRID)):
             print(f"# {sc} {method}", flush=True)
             rows = tune(sc, method, grid)
-            ok = [
-                r for r in rows if r["status"] == "ok" and r["time_at_bound"] <= 0.01 * r["sim_s"]
-            ]
+            ok = [r for r in rows if r["status"] == "ok" and r["time_at_bound"] == 0.0]
             best = min(ok or rows, key=lambda r: r["score"])
             print(f"# best {sc} {method}: {json.dumps(best)}", flush=True)
             out[f"{sc}/{method}"] = {"rows": rows, "best": best}

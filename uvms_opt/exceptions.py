@@ -10,6 +10,7 @@ __all__ = [
     "ConfigError",
     "DimensionError",
     "ParameterError",
+    "SolverNotAvailable",
     "UvmsError",
 ]
 
@@ -57,3 +58,7 @@ class DimensionError(UvmsError, ValueError):
         self.expected = expected
         self.actual = actual
         super().__init__(f"{name}: expected shape {expected}, got {actual}")
+
+
+class SolverNotAvailable(ParameterError):
+    """A QP backend asked for by name is not installed; the message lists those that are."""

@@ -32,6 +32,8 @@ class EkfConfig:
         controller (the H∞-EKF baseline always does): the state estimate is
         then not biased by the payload and current the nominal model does not
         know; the controller still uses its own disturbance estimate (IDC).
+    zeta_sigma
+        Initial σ of ζ in P0 [m/s, rad/s] (the runs start at rest).
     sigma_floor
         Least standard deviation in R [m, rad], so that R stays definite when
         a scenario switches the sensor noise off.
@@ -41,6 +43,7 @@ class EkfConfig:
     model_error: float = 0.1
     disturbance_time: float = 5.0
     sigma_floor: float = 1e-4
+    zeta_sigma: float = 0.1
     augment: bool = False
 
     @classmethod
@@ -52,6 +55,7 @@ class EkfConfig:
             model_error=number(d, "model_error", 0.0, 10.0, p),
             disturbance_time=number(d, "disturbance_time", 1e-3, 1e4, p),
             sigma_floor=number(d, "sigma_floor", 1e-9, 1.0, p),
+            zeta_sigma=number(d, "zeta_sigma", 1e-6, 10.0, p),
             augment=flag(d, "augment", p),
         )
 
@@ -67,7 +71,9 @@ class EkfConfig:
         Q = default_process_noise(
             model, dt, augment_disturbance, xi0, self.model_error, self.disturbance_time
         )
-        P0 = default_initial_covariance(model, augment_disturbance, measurement_variance)
+        P0 = default_initial_covariance(
+            model, augment_disturbance, measurement_variance, self.zeta_sigma
+        )
         return ExtendedKalmanFilter(
             model, dt, Q, measurement_variance, P0, xi0, np.zeros(model.n_dof),
             augment_disturbance=augment_disturbance, prediction=self.prediction,

@@ -389,8 +389,9 @@ def default_initial_covariance(
     model: UVMSModel,
     augment_disturbance: bool = False,
     measurement_variance: npt.ArrayLike | None = None,
+    zeta_sigma: float = 0.1,
 ) -> np.ndarray:
-    """P0 (N, N): one measurement on ξ, 0.1 m/s or rad/s on ζ, F_typ on d.
+    """P0 (N, N): one measurement on ξ, ``zeta_sigma`` on ζ, F_typ on d.
 
     Parameters
     ----------
@@ -401,6 +402,9 @@ def default_initial_covariance(
     measurement_variance
         Variances (6+n,) [m², rad²] of ξ (the diagonal of R); default the
         paper's sensor noise (SPEC §9).
+    zeta_sigma
+        Initial standard deviation of ζ [m/s, rad/s], > 0 (0.1 by default; a
+        run that starts at rest knows ζ far better).
 
     Returns
     -------
@@ -412,7 +416,9 @@ def default_initial_covariance(
         var_xi = paper_noise(model.n_joints).sigma ** 2
     else:
         var_xi = _finite_vector(measurement_variance, "measurement_variance", m)
-    blocks = [var_xi, np.full(m, 0.1**2)]
+    if not (math.isfinite(zeta_sigma) and zeta_sigma > 0.0):
+        raise ParameterError("estimator.zeta_sigma", f"must be > 0, got {zeta_sigma}")
+    blocks = [var_xi, np.full(m, zeta_sigma**2)]
     if augment_disturbance:
         blocks.append(typical_forces(model.n_joints) ** 2)
     return np.diag(np.concatenate(blocks))

@@ -1,0 +1,5 @@
+"""Quadratic programs: backends by name through qpsolvers, typed results."""
+
+from .solve import DEFAULT_BACKEND, QPResult, available_backends, check_backend, solve
+
+__all__ = ["DEFAULT_BACKEND", "QPResult", "available_backends", "check_backend", "solve"]
