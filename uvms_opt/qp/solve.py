@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import qpsolvers
@@ -38,7 +39,7 @@ _HINTS = {
 }
 
 # Backend options that make the backends agree to their tolerances (SPEC §11).
-_OPTIONS: dict[str, dict[str, float]] = {
+_OPTIONS: dict[str, dict[str, Any]] = {
     "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True, "max_iter": 20000},
     "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
     "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
