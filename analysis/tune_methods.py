@@ -11,7 +11,8 @@ disturbance estimation:
 
 The criterion is IAE_pos + IAE_ori·(1 m) (the paper's two tracking metrics,
 orientation weighted by a 1 m lever) among the settings whose demand B⁺u_c
-never leaves the actuator bounds (the paper's claim for its method); the table
+never leaves the actuator bounds (the paper's claim for its method) and, for
+the proposed method, with its fuzzy term on (ρ_max > 0); the table
 printed (and written with ``--out``) lists every setting.
 """
 
@@ -90,7 +91,12 @@ def main() -> int:
         for method, grid in (("proposed", PROPOSED_GRID), ("hinf_ekf", HINF_GRID)):
             print(f"# {sc} {method}", flush=True)
             rows = tune(sc, method, grid)
-            ok = [r for r in rows if r["status"] == "ok" and r["time_at_bound"] == 0.0]
+            # "proposed" includes its fuzzy term (ρ_max > 0; ρ_max = 0 is the idc ablation)
+            ok = [
+                r
+                for r in rows
+                if r["status"] == "ok" and r["time_at_bound"] == 0.0 and r.get("rho_max", 1.0) > 0
+            ]
             best = min(ok or rows, key=lambda r: r["score"])
             print(f"# best {sc} {method}: {json.dumps(best)}", flush=True)
             out[f"{sc}/{method}"] = {"rows": rows, "best": best}

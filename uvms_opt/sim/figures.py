@@ -49,6 +49,8 @@ def paths_png(runs: Mapping[str, SimulationResult], title: str) -> bytes:
     for name, r in runs.items():
         p = r.ee_position
         ax.plot(p[:, 0], p[:, 1], -p[:, 2], lw=1, label=name)
+    span = np.ptp(ref, axis=0)
+    ax.set_box_aspect(np.maximum(span, 0.1 * span.max()))  # true proportions
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("−z [m] (up)")
