@@ -29,7 +29,7 @@ def _figure(rows: int, cols: int, size: tuple[float, float], **kw: Any) -> tuple
 
 def _png(plt: object, fig: object) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")  # type: ignore[attr-defined]
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")  # type: ignore[attr-defined]
     plt.close(fig)  # type: ignore[attr-defined]
     return buf.getvalue()
 
