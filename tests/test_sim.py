@@ -124,7 +124,8 @@ def test_random_uncertainty_run_is_reproducible(short_run):
 
 
 def test_halving_the_plant_step_changes_no_metric_by_1_percent(line_run):
-    fine = simulate(load("line", {"plant": {"substeps": 8}}))
+    substeps = line_run.config["scenario"]["plant"]["substeps"]
+    fine = simulate(load("line", {"plant": {"substeps": 2 * substeps}}))
     assert line_run.ok and fine.ok
     a, b = metrics(line_run), metrics(fine)
     for key in (*TRACKING, "max_thrust_demand", "max_torque_demand"):
