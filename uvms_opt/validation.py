@@ -15,7 +15,7 @@ import numpy as np
 
 from .exceptions import ParameterError
 
-__all__ = ["choice", "flag", "number", "table", "vector"]
+__all__ = ["choice", "flag", "merge_tables", "number", "table", "vector"]
 
 
 def table(d: Mapping[str, Any], key: str, path: str = "") -> Mapping[str, Any]:
@@ -63,3 +63,14 @@ def flag(d: Mapping[str, Any], key: str, path: str) -> bool:
     if not isinstance(v, bool):
         raise ParameterError(f"{path}.{key}", f"expected true or false, got {v!r}")
     return v
+
+
+def merge_tables(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``changes`` merged over it, sub-tables recursively (new dicts)."""
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_tables(out[key], value)
+        else:
+            out[key] = value
+    return out

@@ -16,19 +16,39 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..validation import choice, number, table, vector
+from ..validation import choice, merge_tables, number, table, vector
 
-__all__ = ["SCENARIOS", "PlannerConfig", "load_scenario"]
+__all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario"]
 
-SCENARIOS = ("line", "circle")
-"""Scenarios shipped with the package."""
+SCENARIOS = ("line", "circle", "tight", "fault")
+"""Scenarios shipped with the package: the paper's two (SPEC §9) and two constraint-aware
+ones built on the line (``base = "line"``): tightened actuator bounds, a thruster failure."""
+
+PAPER_SCENARIOS = ("line", "circle")
+"""The scenarios of the paper's study."""
+
+_MAX_BASE_DEPTH = 8
 
 _VARIANTS = ("pinv", "c1", "c2", "c1_explicit")
 _KINDS = ("line", "circle")
 
 
-def load_scenario(name_or_path: str | Path) -> dict[str, Any]:
-    """The raw scenario table of a shipped scenario name or a TOML file path."""
+def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
+    """The raw scenario table of a shipped scenario name or a TOML file path.
+
+    A file with ``base = "<scenario>"`` starts from that scenario's table (a
+    shipped name or a path) and overrides it table by table.
+    """
+    raw = _read_scenario(name_or_path)
+    base = raw.pop("base", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str) or _depth >= _MAX_BASE_DEPTH:
+        raise ConfigError("base", f"expected a scenario name or path (no cycles), got {base!r}")
+    return merge_tables(load_scenario(base, _depth + 1), raw)
+
+
+def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:
     name = str(name_or_path)
     try:
         if name in SCENARIOS:

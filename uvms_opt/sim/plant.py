@@ -64,6 +64,9 @@ class Plant:
         RK4 steps per period.
     xi, zeta
         Initial state (6+n,).
+    fault
+        ``(actuator, value, start)``: from t = start the actuator's command is
+        replaced by ``value`` (a stuck or dead actuator), or None.
 
     Attributes
     ----------
@@ -83,8 +86,10 @@ class Plant:
         substeps: int,
         xi: np.ndarray,
         zeta: np.ndarray,
+        fault: tuple[int, float, float] | None = None,
     ) -> None:
         self.model = model
+        self.fault = fault
         self.current = current
         self.period = float(period)
         self.substeps = int(substeps)
@@ -106,10 +111,13 @@ class Plant:
         """The plant of a scenario's ``[plant]`` table."""
         model = UVMSModel(plant_parameters(nominal, config, rng))
         current = paper_current() if config.current == "paper" else NoCurrent()
-        return cls(model, current, period, config.substeps, xi, zeta)
+        return cls(model, current, period, config.substeps, xi, zeta, config.fault)
 
     def step(self, t: float, f_command: np.ndarray) -> None:
         """Advance from t over one period with the actuator command F_td,cmd (5+n,) held."""
+        if self.fault is not None and t >= self.fault[2]:
+            f_command = np.array(f_command, dtype=float)
+            f_command[self.fault[0]] = self.fault[1]
         r = integrate_period(
             self.model, t, self.xi, self.zeta, self.thrust, f_command, self.period,
             self.substeps, self.current,

@@ -35,7 +35,7 @@ from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
 from ..planning.config import PlannerConfig, load_scenario
-from ..validation import choice, number, table
+from ..validation import choice, merge_tables, number, table
 
 __all__ = ["PlantConfig", "Scenario", "SensorConfig", "load"]
 
@@ -62,6 +62,10 @@ class PlantConfig:
         Actuator bounds [N], [N·m] (the plant's and the allocator's).
     substeps
         RK4 steps per control period.
+    fault
+        ``(actuator, value, start)``: from t = start [s] actuator ``actuator``
+        (index into F_td, 0..4 thrusters, then joints) is stuck at the command
+        ``value`` [N, N·m]; None for no failure (``[plant.fault]``).
     """
 
     uncertainty: float
@@ -74,6 +78,7 @@ class PlantConfig:
     max_thrust: float
     max_torque: float
     substeps: int
+    fault: tuple[int, float, float] | None = None
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any]) -> PlantConfig:
@@ -95,7 +100,19 @@ class PlantConfig:
             max_thrust=number(d, "max_thrust", 1e-3, 1e4, p),
             max_torque=number(d, "max_torque", 1e-3, 1e4, p),
             substeps=int(substeps),
+            fault=_fault(d),
         )
+
+
+def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> tuple[int, float, float] | None:
+    if "fault" not in d:
+        return None
+    f = table(d, "fault", "plant")
+    p = "plant.fault"
+    actuator = number(f, "actuator", 0, n_inputs - 1, p)
+    if actuator != int(actuator):
+        raise ParameterError(f"{p}.actuator", f"must be an integer in [0, {n_inputs - 1}]")
+    return int(actuator), number(f, "value", -1e4, 1e4, p), number(f, "start", 0.0, 1e5, p)
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,16 +220,6 @@ class Scenario:
         )
 
 
-def _merge(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in changes.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
 def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> Scenario:
     """A shipped scenario, a TOML file, or a saved run's ``config.json``, with ``changes``.
 
@@ -230,4 +237,4 @@ def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> 
             raise ConfigError("scenario", f"{path}: expected a JSON object")
     else:
         raw = load_scenario(name_or_path)
-    return Scenario.from_table(_merge(raw, changes or {}))
+    return Scenario.from_table(merge_tables(raw, changes or {}))
