@@ -40,7 +40,7 @@ _HINTS = {
 
 # Backend options that make the backends agree to their tolerances (SPEC §11).
 _OPTIONS: dict[str, dict[str, Any]] = {
-    "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True, "max_iter": 20000},
+    "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 20000},
     "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
     "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
     "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..allocation.base import Allocator
 from ..allocation.pseudo_inverse import PseudoInverseAllocator
+from ..allocation.qp import QPAllocator
 from ..control.base import Reference
 from ..control.config import CONTROLLERS, build_controller
 from ..estimation.base import Estimator, StateEstimate
@@ -44,8 +45,8 @@ __all__ = ["ALLOCATORS", "ESTIMATORS", "PLANNERS", "method_name", "simulate"]
 
 PLANNERS = ("c1", "c2", "pinv")
 """Planner names: the closed-form resolvers of SPEC §6."""
-ALLOCATORS = ("pinv",)
-"""Allocator names: the pseudo-inverse (32)."""
+ALLOCATORS = ("pinv", "qp")
+"""Allocator names: the pseudo-inverse (32), the QP of SPEC §11 (default settings)."""
 ESTIMATORS = ("ekf", "exact")
 """``ekf`` (augmented with the disturbance for ``hinf_ekf``) or ``exact`` (the true state)."""
 
@@ -68,6 +69,8 @@ def _check(name: str, value: str, choices: tuple[str, ...]) -> None:
 
 def _allocator(name: str, model: UVMSModel) -> Allocator:
     _check("allocator", name, ALLOCATORS)
+    if name == "qp":
+        return QPAllocator(model.thrusters)
     return PseudoInverseAllocator(model.thrusters)
 
 

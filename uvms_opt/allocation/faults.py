@@ -1,0 +1,113 @@
+"""Actuator faults: "actuator i stuck at value v from time t".
+
+An allocator only needs the stuck values at the time it allocates
+(:meth:`FaultMask.stuck`); the start times are kept for a harness that
+switches faults on during a run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import ParameterError
+
+__all__ = ["Fault", "FaultMask"]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One actuator stuck at a value.
+
+    Attributes
+    ----------
+    actuator
+        Index in F_td (0–4 thrusters, 5… joint motors).
+    value
+        The stuck command [N for a thruster, N·m for a joint motor].
+    start
+        Time from which it is stuck [s]; ``-inf`` for "always".
+    """
+
+    actuator: int
+    value: float
+    start: float = -math.inf
+
+    def __post_init__(self) -> None:
+        if isinstance(self.actuator, bool) or not isinstance(self.actuator, int | np.integer):
+            raise ParameterError("fault.actuator", f"expected an int, got {self.actuator!r}")
+        if self.actuator < 0:
+            raise ParameterError("fault.actuator", f"must be >= 0, got {self.actuator}")
+        if not math.isfinite(float(self.value)):
+            raise ParameterError("fault.value", f"must be finite, got {self.value}")
+        if math.isnan(float(self.start)):
+            raise ParameterError("fault.start", "must not be NaN")
+
+    def active(self, t: float | None = None) -> bool:
+        """True if stuck at time ``t`` [s] (``t=None``: always)."""
+        return t is None or self.start <= t
+
+
+@dataclass(frozen=True)
+class FaultMask:
+    """A set of actuator faults.
+
+    When several faults of one actuator are active, the one started last
+    holds (ties: the later in ``faults``).
+
+    Attributes
+    ----------
+    faults
+        The faults, in any order.
+    """
+
+    faults: tuple[Fault, ...] = ()
+
+    def __post_init__(self) -> None:
+        faults = tuple(self.faults)
+        for f in faults:
+            if not isinstance(f, Fault):
+                raise ParameterError("faults", f"expected Fault items, got {f!r}")
+        object.__setattr__(self, "faults", faults)
+
+    @classmethod
+    def of(cls, faults: FaultMask | Iterable[Fault] | None) -> FaultMask:
+        """``faults`` as a mask (None: no fault)."""
+        if faults is None:
+            return cls()
+        if isinstance(faults, FaultMask):
+            return faults
+        return cls(tuple(faults))
+
+    def __iter__(self) -> Iterator[Fault]:
+        return iter(self.faults)
+
+    def __len__(self) -> int:
+        return len(self.faults)
+
+    def check(self, n_inputs: int) -> None:
+        """ParameterError unless every actuator index is < ``n_inputs``."""
+        for f in self.faults:
+            if f.actuator >= n_inputs:
+                raise ParameterError(
+                    "fault.actuator", f"{f.actuator} out of range: there are {n_inputs} actuators"
+                )
+
+    def stuck(self, n_inputs: int, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Mask (n_inputs,) of the actuators stuck at ``t`` and their values (n_inputs,).
+
+        ``t=None`` takes every fault as active. Values of free actuators are 0.
+        """
+        self.check(n_inputs)
+        mask = np.zeros(n_inputs, dtype=bool)
+        values = np.zeros(n_inputs)
+        since = np.full(n_inputs, -math.inf)
+        for f in self.faults:
+            if f.active(t) and (not mask[f.actuator] or f.start >= since[f.actuator]):
+                mask[f.actuator] = True
+                values[f.actuator] = float(f.value)
+                since[f.actuator] = f.start
+        return mask, values
