@@ -64,8 +64,8 @@ class Allocator(ABC):
         self.thrusters = thrusters
 
     @abstractmethod
-    def allocate(self, u_c: np.ndarray) -> AllocationResult:
-        """F_td for the command u_c (6+n,) [N, N·m]."""
+    def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:
+        """F_td for the command u_c (6+n,) [N, N·m] at time t [s] (for time-dependent faults)."""
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget any state kept between calls (warm starts, previous command)."""

@@ -20,7 +20,7 @@ class PseudoInverseAllocator(Allocator):
     SPEC §11 avoids.
     """
 
-    def allocate(self, u_c: np.ndarray) -> AllocationResult:  # noqa: D102
+    def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:  # noqa: D102
         u = self._check(u_c)
         th = self.thrusters
         raw = th.B_pinv @ u

@@ -26,6 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..allocation.base import Allocator
+from ..allocation.faults import Fault
 from ..allocation.pseudo_inverse import PseudoInverseAllocator
 from ..allocation.qp import QPAllocator
 from ..control.base import Reference
@@ -67,10 +68,11 @@ def _check(name: str, value: str, choices: tuple[str, ...]) -> None:
         raise ParameterError(name, f"expected one of {list(choices)}, got {value!r}")
 
 
-def _allocator(name: str, model: UVMSModel) -> Allocator:
+def _allocator(name: str, model: UVMSModel, fault: Fault | None) -> Allocator:
+    """The allocator ``name``: the QP knows the actuator fault, the pseudo-inverse does not."""
     _check("allocator", name, ALLOCATORS)
     if name == "qp":
-        return QPAllocator(model.thrusters)
+        return QPAllocator(model.thrusters, fault=None if fault is None else [fault])
     return PseudoInverseAllocator(model.thrusters)
 
 
@@ -118,7 +120,7 @@ def simulate(
     dt = scenario.dt
     nominal_params = actuation_parameters(load_parameters(), scenario.plant)
     model = UVMSModel(nominal_params)
-    alloc = _allocator(allocator, model)
+    alloc = _allocator(allocator, model, scenario.plant.fault)
     xi0, zeta0 = model.initial_state()
     plant = Plant.from_config(nominal_params, scenario.plant, dt, rng, xi0, zeta0)
 
@@ -194,7 +196,7 @@ def simulate(
             estimate = est.step(z, tau_prev)
         ref = Reference(plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], ref_rot[k])
         out = ctrl.compute(t, estimate, ref, tau_prev)
-        a = alloc.allocate(out.u_c)
+        a = alloc.allocate(out.u_c, t)
         res.compute_time[k] = _time.perf_counter() - c0
         # --- record what was computed
         res.xi_hat[k], res.zeta_hat[k] = estimate.xi, estimate.zeta

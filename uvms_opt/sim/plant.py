@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..allocation.faults import Fault
 from ..model.currents import CurrentModel, NoCurrent, paper_current
 from ..model.integration import integrate_period
 from ..model.parameters import UVMSParameters
@@ -65,8 +66,8 @@ class Plant:
     xi, zeta
         Initial state (6+n,).
     fault
-        ``(actuator, value, start)``: from t = start the actuator's command is
-        replaced by ``value`` (a stuck or dead actuator), or None.
+        From ``fault.start`` the actuator's command is replaced by
+        ``fault.value`` (a stuck or dead actuator), or None.
 
     Attributes
     ----------
@@ -86,7 +87,7 @@ class Plant:
         substeps: int,
         xi: np.ndarray,
         zeta: np.ndarray,
-        fault: tuple[int, float, float] | None = None,
+        fault: Fault | None = None,
     ) -> None:
         self.model = model
         self.fault = fault
@@ -115,9 +116,9 @@ class Plant:
 
     def step(self, t: float, f_command: np.ndarray) -> None:
         """Advance from t over one period with the actuator command F_td,cmd (5+n,) held."""
-        if self.fault is not None and t >= self.fault[2]:
+        if self.fault is not None and self.fault.active(t):
             f_command = np.array(f_command, dtype=float)
-            f_command[self.fault[0]] = self.fault[1]
+            f_command[self.fault.actuator] = self.fault.value
         r = integrate_period(
             self.model, t, self.xi, self.zeta, self.thrust, f_command, self.period,
             self.substeps, self.current,

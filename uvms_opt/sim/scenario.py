@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..allocation.faults import Fault
 from ..control.config import CONTROLLERS, ControllerConfig
 from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
@@ -63,9 +64,9 @@ class PlantConfig:
     substeps
         RK4 steps per control period.
     fault
-        ``(actuator, value, start)``: from t = start [s] actuator ``actuator``
-        (index into F_td, 0..4 thrusters, then joints) is stuck at the command
-        ``value`` [N, N·m]; None for no failure (``[plant.fault]``).
+        From ``fault.start`` [s] the actuator ``fault.actuator`` (index into
+        F_td: 0..4 thrusters, then joints) is stuck at the command
+        ``fault.value`` [N, N·m]; None for no failure (``[plant.fault]``).
     """
 
     uncertainty: float
@@ -78,7 +79,7 @@ class PlantConfig:
     max_thrust: float
     max_torque: float
     substeps: int
-    fault: tuple[int, float, float] | None = None
+    fault: Fault | None = None
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any]) -> PlantConfig:
@@ -104,7 +105,7 @@ class PlantConfig:
         )
 
 
-def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> tuple[int, float, float] | None:
+def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> Fault | None:
     if "fault" not in d:
         return None
     f = table(d, "fault", "plant")
@@ -112,7 +113,7 @@ def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> tuple[int, float, float] 
     actuator = number(f, "actuator", 0, n_inputs - 1, p)
     if actuator != int(actuator):
         raise ParameterError(f"{p}.actuator", f"must be an integer in [0, {n_inputs - 1}]")
-    return int(actuator), number(f, "value", -1e4, 1e4, p), number(f, "start", 0.0, 1e5, p)
+    return Fault(int(actuator), number(f, "value", -1e4, 1e4, p), number(f, "start", 0.0, 1e5, p))
 
 
 @dataclass(frozen=True, eq=False)
