@@ -448,4 +448,9 @@ def test_harness_knows_the_qp_allocator(model: uvms_opt.UVMSModel) -> None:
     from uvms_opt.sim.harness import _allocator
 
     assert ALLOCATORS == ("pinv", "qp")
-    assert isinstance(_allocator("qp", model), QPAllocator)
+    assert isinstance(_allocator("qp", model, None), QPAllocator)
+    # the scenario's fault reaches the QP allocator (fault-aware), not the pseudo-inverse
+    alloc = _allocator("qp", model, Fault(1, 0.0, 12.0))
+    u_c = np.array([20.0, 5.0, 3.0, 0.0, 1.0, 2.0, 0.1, 0.2, 0.1])
+    assert alloc.allocate(u_c, 11.0).f_td[1] != 0.0
+    assert alloc.allocate(u_c, 12.5).f_td[1] == 0.0
