@@ -409,3 +409,28 @@ def test_metrics_of_one_or_no_sample():
     assert m["max_thrust"] == 5.0
     with pytest.raises(ValueError):
         metrics(_hand_made(n=0))
+
+
+# --- the constraint-aware scenarios (issue 6) ------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["tight", "fault"])
+def test_qp_allocation_never_commands_outside_the_bounds(name):
+    sc = load(name, {"duration": 15.0})
+    res = simulate(sc, "c1", "proposed", "qp")
+    assert res.ok
+    upper = np.array([sc.plant.max_thrust] * 5 + [sc.plant.max_torque] * 3)
+    assert np.all(np.abs(res.f_command) <= upper)
+    if sc.plant.fault is not None:  # the failed actuator is commanded at its stuck value
+        f = sc.plant.fault
+        after = res.time >= f.start
+        assert after.any()
+        np.testing.assert_array_equal(res.f_command[after, f.actuator], f.value)
+    assert set(res.allocation_status) <= {"ok", "saturated"}
+
+
+def test_fault_aware_allocation_tracks_better_after_the_fault():
+    sc = load("fault", {"duration": 20.0})
+    pinv = metrics(simulate(sc, "c1", "proposed", "pinv"))
+    qp = metrics(simulate(sc, "c1", "proposed", "qp"))
+    assert qp["iae_pos"] < 0.5 * pinv["iae_pos"]
