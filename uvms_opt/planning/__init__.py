@@ -1,8 +1,16 @@
-"""Motion planning: trajectories, tasks, α(t), closed-form redundancy resolution."""
+"""Motion planning: trajectories, tasks, α(t), closed-form and hierarchical-QP resolution."""
 
 from .closed_form import ClosedFormResolver, Variant, WReading, paper_motion_distribution
 from .config import SCENARIOS, PlannerConfig, load_scenario
-from .planner import ClosedLoopPlanner, Plan, build_planner
+from .hqp import (
+    HierarchicalPlanner,
+    HQPPlan,
+    HQPResult,
+    HQPSettings,
+    build_hqp_planner,
+    closed_form_equivalent,
+)
+from .planner import ClosedLoopPlanner, KinematicPlanner, Plan, build_planner
 from .schedules import AlphaSchedule, alpha_printed
 from .tasks import (
     Configuration,
@@ -32,8 +40,13 @@ __all__ = [
     "Configuration",
     "CoordinationTask",
     "EndEffectorTask",
+    "HQPPlan",
+    "HQPResult",
+    "HQPSettings",
     "HalfSineProfile",
     "HelixPath",
+    "HierarchicalPlanner",
+    "KinematicPlanner",
     "LinePath",
     "Plan",
     "PlannerConfig",
@@ -44,7 +57,9 @@ __all__ = [
     "Variant",
     "WReading",
     "alpha_printed",
+    "build_hqp_planner",
     "build_planner",
+    "closed_form_equivalent",
     "coordination_matrix",
     "load_scenario",
     "paper_circle",

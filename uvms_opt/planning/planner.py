@@ -8,6 +8,7 @@ period Δt it forms the task targets from the forward kinematics of ξ_d, resolv
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +31,13 @@ from .tasks import (
 )
 from .trajectories import Trajectory, paper_circle, paper_line
 
-__all__ = ["ClosedLoopPlanner", "Plan", "build_planner", "integrate_configuration"]
+__all__ = [
+    "ClosedLoopPlanner",
+    "KinematicPlanner",
+    "Plan",
+    "build_planner",
+    "integrate_configuration",
+]
 
 COORDINATES = ("x", "y", "z", "phi", "theta", "psi", "q1", "q2", "q3")
 """Names of the generalized coordinates ξ, in order."""
@@ -138,21 +145,23 @@ class Plan:
         return cols
 
 
-class ClosedLoopPlanner:
-    """Closed-loop inverse kinematics with a closed-form resolver (SPEC §6).
+class KinematicPlanner(ABC):
+    """Closed-loop inverse kinematics on the planned state (SPEC §6): the common loop.
+
+    A subclass resolves one step's velocity (:meth:`velocity`): the closed form
+    (:class:`ClosedLoopPlanner`) or the hierarchical QP
+    (:class:`~uvms_opt.planning.hqp.HierarchicalPlanner`); :meth:`run` is shared.
 
     Parameters
     ----------
     model
-        The nominal UVMS (kinematics only are used).
-    resolver
-        The closed form (pinv, c1, c2).
+        The nominal UVMS.
     primary
         End-effector task.
     secondary
-        Coordination task of (39) (c1, c2).
+        Coordination task of (39), or None.
     self_motion
-        Self-motion term of (7) (c1).
+        Self-motion term of (7), or None.
     dt
         Planning period [s].
     roll
@@ -164,7 +173,6 @@ class ClosedLoopPlanner:
     def __init__(
         self,
         model: UVMSModel,
-        resolver: ClosedFormResolver,
         primary: EndEffectorTask,
         secondary: CoordinationTask | None = None,
         self_motion: SelfMotionTask | None = None,
@@ -174,7 +182,6 @@ class ClosedLoopPlanner:
         if not dt > 0.0:
             raise ParameterError("dt", f"must be > 0, got {dt}")
         self.model = model
-        self.resolver = resolver
         self.primary = primary
         self.secondary = secondary
         self.self_motion = self_motion
@@ -182,22 +189,20 @@ class ClosedLoopPlanner:
         self.roll = roll
 
     @property
-    def trajectory(self) -> Trajectory:
-        """The end-effector reference."""
-        return self.primary.trajectory
+    @abstractmethod
+    def variant(self) -> str:
+        """Name of the resolution, recorded in the :class:`Plan`."""
 
+    @abstractmethod
     def velocity(
         self, conf: Configuration, t: float, zeta_prev: np.ndarray | None = None
     ) -> np.ndarray:
         """ζ_d (6+n,) at the planned configuration and time t [s] for the step [t, t + Δt]."""
-        v_e = self.primary.compute_target(conf, t, self.dt)
-        jac_s = v_s = damping = None
-        if self.secondary is not None:
-            jac_s = self.secondary.compute_jacobian(conf)
-            v_s = self.secondary.compute_target(conf, t, self.dt)
-        if self.self_motion is not None:
-            damping = self.self_motion.damping(t)
-        return self.resolver.resolve(conf.jacobian, v_e, jac_s, v_s, damping, zeta_prev)
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The end-effector reference."""
+        return self.primary.trajectory
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> Plan:
         """Plan from ξ_d(0) = ``xi0`` (default: the model's initial state) over ``duration``."""
@@ -243,12 +248,67 @@ class ClosedLoopPlanner:
             np.gradient(zetas[sl], time[sl], axis=0) if last > 1 else np.zeros_like(zetas[sl])
         )
         return Plan(
-            variant=self.resolver.variant.value,
+            variant=self.variant,
             time=time[sl], xi=xis[sl], zeta=zetas[sl], zeta_dot=zeta_dot,
             ee_position=p_e[sl], ee_reference=p_ref[sl],
             error_position=e_pos[sl], error_orientation=e_ori[sl], alpha=alpha[sl],
             status=status, message=message,
         )  # fmt: skip
+
+
+class ClosedLoopPlanner(KinematicPlanner):
+    """Closed-loop inverse kinematics with a closed-form resolver (SPEC §6).
+
+    Parameters
+    ----------
+    model
+        The nominal UVMS (kinematics only are used).
+    resolver
+        The closed form (pinv, c1, c2).
+    primary
+        End-effector task.
+    secondary
+        Coordination task of (39) (c1, c2).
+    self_motion
+        Self-motion term of (7) (c1).
+    dt
+        Planning period [s].
+    roll
+        The roll the plan places the vehicle at (:class:`~.roll.StaticRoll`:
+        the restoring moment's equilibrium), or None to hold the roll at its
+        initial value (SPEC §6).
+    """
+
+    def __init__(
+        self,
+        model: UVMSModel,
+        resolver: ClosedFormResolver,
+        primary: EndEffectorTask,
+        secondary: CoordinationTask | None = None,
+        self_motion: SelfMotionTask | None = None,
+        dt: float = 0.02,
+        roll: StaticRoll | None = None,
+    ) -> None:
+        super().__init__(model, primary, secondary, self_motion, dt, roll)
+        self.resolver = resolver
+
+    @property
+    def variant(self) -> str:
+        """The closed form's :class:`~.closed_form.Variant` name."""
+        return self.resolver.variant.value
+
+    def velocity(
+        self, conf: Configuration, t: float, zeta_prev: np.ndarray | None = None
+    ) -> np.ndarray:
+        """ζ_d (6+n,) at the planned configuration and time t [s] for the step [t, t + Δt]."""
+        v_e = self.primary.compute_target(conf, t, self.dt)
+        jac_s = v_s = damping = None
+        if self.secondary is not None:
+            jac_s = self.secondary.compute_jacobian(conf)
+            v_s = self.secondary.compute_target(conf, t, self.dt)
+        if self.self_motion is not None:
+            damping = self.self_motion.damping(t)
+        return self.resolver.resolve(conf.jacobian, v_e, jac_s, v_s, damping, zeta_prev)
 
 
 def build_planner(

@@ -115,6 +115,7 @@ def solve(
     backend: str = DEFAULT_BACKEND,
     initvals: np.ndarray | None = None,
     tolerance: float = 1e-6,
+    options: dict[str, Any] | None = None,
 ) -> QPResult:
     """Solve ``problem`` with ``backend``; failures are in the result's ``status``.
 
@@ -129,13 +130,14 @@ def solve(
     tolerance
         Largest constraint violation accepted in a returned point (absolute,
         in the constraints' units).
+    options
+        Backend options, over the library's defaults for that backend.
     """
     check_backend(backend)
     t0 = time.perf_counter()
+    opts = {**_OPTIONS.get(backend, {}), **(options or {})}
     try:
-        sol = qpsolvers.solve_problem(
-            problem, solver=backend, initvals=initvals, **_OPTIONS.get(backend, {})
-        )
+        sol = qpsolvers.solve_problem(problem, solver=backend, initvals=initvals, **opts)
     except Exception as exc:  # a backend's failure is a reported outcome, not an exception
         return QPResult(None, f"failed: {type(exc).__name__}: {exc}", backend, _elapsed(t0))
     elapsed = _elapsed(t0)
