@@ -37,15 +37,18 @@ from ..exceptions import ParameterError
 from ..model.parameters import load_parameters
 from ..model.rotations import rotation_log
 from ..model.uvms import UVMSModel
-from ..planning.planner import build_planner
+from ..planning.config import PlannerConfig
+from ..planning.hqp import build_hqp_planner
+from ..planning.planner import build_planner, integrate_configuration
 from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
 from .scenario import Scenario
 
 __all__ = ["ALLOCATORS", "ESTIMATORS", "PLANNERS", "method_name", "simulate"]
 
-PLANNERS = ("c1", "c2", "pinv")
-"""Planner names: the closed-form resolvers of SPEC §6."""
+PLANNERS = ("c1", "c2", "pinv", "hqp")
+"""Planner names: the closed-form resolvers of SPEC §6 (planned offline) and the
+hierarchical QP of SPEC §11 over c1's tasks (planned online, in the loop)."""
 ALLOCATORS = ("pinv", "qp")
 """Allocator names: the pseudo-inverse (32), the QP of SPEC §11 (default settings)."""
 ESTIMATORS = ("ekf", "exact")
@@ -86,6 +89,53 @@ def _estimator(
     return cfg.build(model, scenario.dt, r, augment, xi0)
 
 
+class _OfflinePlan:
+    """The closed form, planned before the run on the planned state (SPEC §6)."""
+
+    def __init__(self, model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
+                 duration: float | None) -> None:  # fmt: skip
+        planner = build_planner(model, config, xi0)
+        self.plan = planner.run(xi0, duration)
+        self.time = self.plan.time
+        self.trajectory = planner.trajectory
+
+    def reference(
+        self, k: int, t: float, zeta_hat: np.ndarray, delta_hat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+        p = self.plan
+        return p.xi[k], p.zeta[k], p.zeta_dot[k], p.status
+
+
+class _OnlineHQP:
+    """The hierarchical QP planned in the loop (SPEC §11).
+
+    It integrates its own planned state like the closed form, and plans each
+    period with the controller's latest disturbance estimate δ̂ in the actuator
+    feasibility constraint, from the velocity it planned for the period before;
+    ζ̇_d is the backward difference of ζ_d.
+    """
+
+    def __init__(self, model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
+                 duration: float | None) -> None:  # fmt: skip
+        self.planner = build_hqp_planner(model, config, xi0=xi0)
+        self.trajectory = self.planner.trajectory
+        horizon = self.trajectory.duration if duration is None else duration
+        self.time = np.arange(round(horizon / config.dt) + 1) * config.dt
+        self.dt = config.dt
+        self.xi = np.array(xi0, dtype=float)
+        self.zeta = np.zeros_like(self.xi)
+
+    def reference(
+        self, k: int, t: float, zeta_hat: np.ndarray, delta_hat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+        if k > 0:
+            self.xi = integrate_configuration(self.xi, self.zeta, self.dt)
+        zeta, result = self.planner.step(self.xi, t, self.zeta, delta_hat)
+        zeta_dot = (zeta - self.zeta) / self.dt if k > 0 else np.zeros_like(zeta)
+        self.zeta = zeta
+        return self.xi, zeta, zeta_dot, result.status
+
+
 def simulate(
     scenario: Scenario,
     planner: str = "c1",
@@ -124,15 +174,20 @@ def simulate(
     xi0, zeta0 = model.initial_state()
     plant = Plant.from_config(nominal_params, scenario.plant, dt, rng, xi0, zeta0)
 
-    planner_obj = build_planner(model, replace(scenario.planner, variant=planner), xi0)
-    duration = scenario.duration if scenario.duration is not None else None
-    plan = planner_obj.run(xi0, duration)
-    traj = planner_obj.trajectory.evaluate_many(plan.time)
+    if planner == "hqp":  # the proposed planner's tasks (c1), recast as a hierarchy
+        source: _OfflinePlan | _OnlineHQP = _OnlineHQP(
+            model, replace(scenario.planner, variant="c1"), xi0, scenario.duration
+        )
+    else:
+        source = _OfflinePlan(
+            model, replace(scenario.planner, variant=planner), xi0, scenario.duration
+        )
+    traj = source.trajectory.evaluate_many(source.time)
     ref_rot = np.ascontiguousarray(traj.rotation)
     ctrl = build_controller(controller, model, scenario.controller, dt)
     noise, dropout = scenario.sensors.noise, scenario.sensors.dropout
 
-    n = plan.time.shape[0]
+    n = source.time.shape[0]
     m = model.n_dof
     method = method_name(controller, planner, allocator)
     res = allocate_result(method, scenario.name, n, m, model.thrusters.n_inputs)
@@ -144,19 +199,18 @@ def simulate(
         },
         "seed": scenario.seed,
     }  # fmt: skip
-    if not plan.ok:
-        res.planner_status[:] = "diverged"
 
     z0 = noise.measure(plant.xi, rng)
     est: Estimator | None = None
     if estimator == "ekf":
         est = _estimator(scenario, model, controller, z0)
     tau_prev = np.zeros(m)
+    delta_prev = np.zeros(m)  # the controller's latest disturbance estimate
     B = model.thrusters.B
     report = max(1, n // 10)
     status, message, last = "ok", "", n
     for k in range(n):
-        t = float(plan.time[k])
+        t = float(source.time[k])
         xi, zeta = plant.xi, plant.zeta
         # --- record the true state and the disturbance the controller faces
         res.time[k] = t
@@ -194,13 +248,14 @@ def simulate(
             estimate = est.correct(z)
         else:
             estimate = est.step(z, tau_prev)
-        ref = Reference(plan.xi[k], plan.zeta[k], plan.zeta_dot[k], traj.position[k], ref_rot[k])
+        xi_d, zeta_d, zeta_dot_d, plan_status = source.reference(k, t, estimate.zeta, delta_prev)
+        ref = Reference(xi_d, zeta_d, zeta_dot_d, traj.position[k], ref_rot[k])
         out = ctrl.compute(t, estimate, ref, tau_prev)
         a = alloc.allocate(out.u_c, t)
         res.compute_time[k] = _time.perf_counter() - c0
         # --- record what was computed
         res.xi_hat[k], res.zeta_hat[k] = estimate.xi, estimate.zeta
-        res.xi_d[k], res.zeta_d[k] = plan.xi[k], plan.zeta[k]
+        res.xi_d[k], res.zeta_d[k] = xi_d, zeta_d
         res.e[k], res.e_E[k] = out.e, out.e_E
         res.u[k], res.u_c[k], res.delta_hat[k] = out.u, out.u_c, out.delta_hat
         res.f_command[k] = a.f_td
@@ -208,9 +263,9 @@ def simulate(
         res.tau_applied[k] = a.tau
         res.saturated[k] = a.saturated
         res.allocation_status[k] = a.status
-        if not res.planner_status[k]:
-            res.planner_status[k] = plan.status
+        res.planner_status[k] = plan_status
         tau_prev = a.tau
+        delta_prev = out.delta_hat
         # --- the plant over [t_k, t_k+1]
         plant.step(t, a.f_td)
         if progress is not None and (k + 1) % report == 0:
