@@ -104,8 +104,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from functools import cached_property, lru_cache
 from typing import Any, NamedTuple
 
@@ -146,6 +146,7 @@ __all__ = [
     "build_weighted",
     "closed_form_equivalent",
     "hqp_metric",
+    "settings_from_table",
     "solve_stack",
 ]
 
@@ -278,6 +279,26 @@ class HQPSettings:
     def replace(self, **changes: Any) -> HQPSettings:
         """A copy with ``changes``."""
         return dataclasses.replace(self, **changes)
+
+
+def settings_from_table(d: Mapping[str, Any]) -> HQPSettings:
+    """:class:`HQPSettings` from a scenario's ``[planner.hqp]`` table (missing keys: defaults).
+
+    An unknown key or a value of the wrong kind is a
+    :class:`~uvms_opt.exceptions.ParameterError` naming ``planner.hqp.<key>``.
+    """
+    names = {f.name for f in fields(HQPSettings)}
+    for key in d:
+        if key not in names:
+            raise ParameterError(
+                f"planner.hqp.{key}", f"unknown setting; expected one of {sorted(names)}"
+            )
+    try:
+        return HQPSettings(**dict(d))
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError("planner.hqp", str(exc)) from None
 
 
 def closed_form_equivalent(**changes: Any) -> HQPSettings:

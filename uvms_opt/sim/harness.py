@@ -38,7 +38,7 @@ from ..model.parameters import load_parameters
 from ..model.rotations import rotation_log
 from ..model.uvms import UVMSModel
 from ..planning.config import PlannerConfig
-from ..planning.hqp import build_hqp_planner
+from ..planning.hqp import HQPSettings, build_hqp_planner
 from ..planning.planner import build_planner, integrate_configuration
 from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
@@ -116,8 +116,8 @@ class _OnlineHQP:
     """
 
     def __init__(self, model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
-                 duration: float | None) -> None:  # fmt: skip
-        self.planner = build_hqp_planner(model, config, xi0=xi0)
+                 duration: float | None, settings: HQPSettings) -> None:  # fmt: skip
+        self.planner = build_hqp_planner(model, config, settings, xi0=xi0)
         self.trajectory = self.planner.trajectory
         horizon = self.trajectory.duration if duration is None else duration
         self.time = np.arange(round(horizon / config.dt) + 1) * config.dt
@@ -176,8 +176,9 @@ def simulate(
 
     if planner == "hqp":  # the proposed planner's tasks (c1), recast as a hierarchy
         source: _OfflinePlan | _OnlineHQP = _OnlineHQP(
-            model, replace(scenario.planner, variant="c1"), xi0, scenario.duration
-        )
+            model, replace(scenario.planner, variant="c1"), xi0, scenario.duration,
+            scenario.hqp,
+        )  # fmt: skip
     else:
         source = _OfflinePlan(
             model, replace(scenario.planner, variant=planner), xi0, scenario.duration

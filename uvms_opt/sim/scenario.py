@@ -36,6 +36,7 @@ from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
 from ..planning.config import PlannerConfig, load_scenario
+from ..planning.hqp import HQPSettings, settings_from_table
 from ..validation import choice, merge_tables, number, table
 
 __all__ = ["PlantConfig", "Scenario", "SensorConfig", "load"]
@@ -105,6 +106,10 @@ class PlantConfig:
         )
 
 
+def _optional_table(d: Mapping[str, Any], key: str, path: str) -> Mapping[str, Any]:
+    return table(d, key, path) if key in d else {}
+
+
 def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> Fault | None:
     if "fault" not in d:
         return None
@@ -162,6 +167,8 @@ class Scenario:
     planner, controller, estimator, plant, sensors
         The validated tables; ``estimator`` is the EKF of every controller
         without its own ``[estimator.<controller>]`` sub-table.
+    hqp
+        The hierarchical planner's settings (``[planner.hqp]``).
     estimators
         The EKF settings per controller that has its own sub-table (each
         method's estimator is tuned for its own best result, issue 5).
@@ -179,6 +186,7 @@ class Scenario:
     sensors: SensorConfig
     table: Mapping[str, Any]
     estimators: Mapping[str, EkfConfig]
+    hqp: HQPSettings
 
     def estimator_for(self, controller: str) -> EkfConfig:
         """The EKF settings of ``controller``."""
@@ -218,6 +226,7 @@ class Scenario:
                 for name in CONTROLLERS
                 if name in est
             },
+            hqp=settings_from_table(_optional_table(table(d, "planner"), "hqp", "planner")),
         )
 
 
