@@ -1101,6 +1101,13 @@ def _hard_constraints(
     allocation of ``τ(ζ) = M(ζ − ζ_prev)/Δt + n − δ̂`` scaled by the bounds,
     ``F/F_s = E x + e`` (m, n), (m,), with its rows ``[E; −E] x ≤ h`` (2m, n).
     An empty M (0, 0) gives no actuator rows.
+
+    A row whose *holding* force ``B⁺(n − δ̂)`` (the force at ζ = ζ_prev) is
+    already beyond its bound is widened to that force: the plan may not make it
+    worse, but it is not asked to bring it back by accelerating either — the
+    minimal-slack relaxation would otherwise trade the path for thrust that no
+    motion can give (with tightened bounds the plan let the vehicle sink to
+    unload the heave thrusters and left the path).
     """
     n = index.shape[0]
     lb = np.empty(n)
@@ -1122,12 +1129,15 @@ def _hard_constraints(
     E = b_scaled @ m_sel
     e = b_scaled @ c_vec
     m = E.shape[0]
+    hold = b_scaled @ (bias - delta)
+    upper = np.maximum(f_upper, hold)
+    lower = np.minimum(f_lower, hold)
     G = np.empty((2 * m, n))
     h = np.empty(2 * m)
     G[:m] = E
     G[m:] = -E
-    h[:m] = f_upper - e
-    h[m:] = e - f_lower
+    h[:m] = upper - e
+    h[m:] = e - lower
     return lb, ub, E, e, G, h
 
 

@@ -20,8 +20,12 @@ __all__ = ["PAPER_CLAIMS", "PAPER_METHODS", "Method", "compare", "markdown", "pa
 Method = tuple[str, str, str]
 """(controller, planner, allocator)."""
 
-PAPER_METHODS: tuple[str, ...] = ("proposed_c1", "hinf_ekf_c1", "proposed_c2", "idc_c1")
-"""The paper's three methods and the proposed law without its fuzzy term (ablation)."""
+PAPER_METHODS: tuple[str, ...] = (
+    "proposed_c1", "hinf_ekf_c1", "proposed_c2", "idc_c1", "proposed_c1_qp", "proposed_hqp_qp",
+)  # fmt: skip
+"""The paper's three methods, the proposed law without its fuzzy term (ablation), and the
+optimization recast: QP allocation under the closed-form plan, and the online HQP planner
+with QP allocation (SPEC §11)."""
 
 PAPER_CLAIMS: dict[str, dict[str, float]] = {
     "line": {"energy_c1_vs_c2": 48.0, "iae_pos_vs_hinf": 57.7, "iae_ori_vs_hinf": 24.4},
@@ -106,6 +110,16 @@ def _findings(methods: dict[str, dict[str, float]], claims: dict[str, float]) ->
             f[f"{key}_vs_hinf"] = _reduction(
                 methods["proposed_c1"][key], methods["hinf_ekf_c1"][key]
             )
+    for qp_method in ("proposed_c1_qp", "proposed_hqp_qp"):
+        if qp_method in methods and "proposed_c1" in methods:
+            for key in ("iae_pos", "iae_ori"):
+                f[f"{key}_{qp_method}_vs_proposed_c1"] = _reduction(
+                    methods[qp_method][key], methods["proposed_c1"][key]
+                )
+    if "proposed_hqp_qp" in methods and "proposed_c2" in methods:
+        f["energy_hqp_vs_c2"] = _reduction(
+            methods["proposed_hqp_qp"]["energy"], methods["proposed_c2"]["energy"]
+        )
     if "proposed_c1" in methods:
         p = methods["proposed_c1"]
         # delivered forces are clipped by construction: the claim is about the demand B⁺u_c
@@ -133,6 +147,12 @@ def markdown(comparison: dict[str, Any]) -> str:
             "energy_c1_vs_c2": "energy, proposed_c1 below proposed_c2 [%]",
             "iae_pos_vs_hinf": "IAE_pos, proposed_c1 below hinf_ekf_c1 [%]",
             "iae_ori_vs_hinf": "IAE_ori, proposed_c1 below hinf_ekf_c1 [%]",
+            **{
+                f"{k}_{m}_vs_proposed_c1": f"{k.replace('iae', 'IAE')}, {m} below proposed_c1 [%]"
+                for m in ("proposed_c1_qp", "proposed_hqp_qp")
+                for k in ("iae_pos", "iae_ori")
+            },
+            "energy_hqp_vs_c2": "energy, proposed_hqp_qp below proposed_c2 [%]",
         }
         for key, label in labels.items():
             if key in f["measured_reduction_pct"]:
