@@ -105,7 +105,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property, lru_cache
 from typing import Any, NamedTuple
 
@@ -1445,7 +1445,30 @@ class HierarchicalPlanner(KinematicPlanner):
         """
         stack = self.build_stack(conf, t, zeta_prev, delta_hat)
         fallback = None if zeta_prev is None else np.asarray(zeta_prev, float)[self.index]
-        return solve_stack(stack, self.settings, fallback)
+        result = solve_stack(stack, self.settings, fallback)
+        widened = self._beyond_holding(conf.xi, zeta_prev, delta_hat)
+        if widened:  # reported like a relaxation: the bound was not kept
+            result = replace(
+                result,
+                status=_worst([result.status, "relaxed"]),
+                relaxed=(*result.relaxed, *widened),
+            )
+        return result
+
+    def _beyond_holding(
+        self, xi: np.ndarray, zeta_prev: np.ndarray | None, delta_hat: np.ndarray | None
+    ) -> tuple[str, ...]:
+        """Actuators whose holding force B⁺(n − δ̂) is beyond its bound (their rows widened)."""
+        if not self.settings.actuator:
+            return ()
+        zp = self._zero if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
+        dh = self._zero if delta_hat is None else np.asarray(delta_hat, dtype=float)
+        hold = self._b_scaled @ (self.model.bias_forces(xi, zp) - dh)
+        m = hold.shape[0]
+        up, low = self._row_labels[:m], self._row_labels[m : 2 * m]
+        return tuple(f"{up[i]} (holding)" for i in np.flatnonzero(hold > self._f_upper)) + tuple(
+            f"{low[i]} (holding)" for i in np.flatnonzero(hold < self._f_lower)
+        )
 
     def velocity(
         self, conf: Configuration, t: float, zeta_prev: np.ndarray | None = None
