@@ -1,0 +1,51 @@
+"""The HQP planner's energy tasks against proposed_c2 on a scenario (issue 6's energy target).
+
+Run: ``python analysis/energy_tasks.py [--scenario line] [--out FILE]``. Each row is one
+setting of ``[planner.hqp]`` (the energy tasks of ``uvms_opt/planning/hqp.py``),
+run as proposed_hqp_qp; the energy saving is against proposed_c2 on the same
+scenario, and the tracking (IAE_pos) is reported beside it, since the target
+asks for the saving "at no worse IAE_pos".
+"""
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from uvms_opt.sim import load, metrics, simulate
+
+SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("default (no energy task)", {}),
+    ("one-step effort as level 1", {"effort_level": 1}),
+    ("static-effort gradient as level 1, k_g 0.3", {"gradient_level": 1, "gradient_gain": 0.3}),
+    ("static-effort gradient as level 1, k_g 0.5", {"gradient_level": 1, "gradient_gain": 0.5}),
+    ("static-effort gradient as level 1, k_g 1", {"gradient_level": 1, "gradient_gain": 1.0}),
+    ("static-effort gradient as level 1, k_g 3", {"gradient_level": 1, "gradient_gain": 3.0}),
+    ("weighted mode, effort weight 1", {"mode": "weighted", "effort_weight": 1.0}),
+)
+KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="line")
+    parser.add_argument("--out", help="write the rows as JSON")
+    args = parser.parse_args()
+    base = metrics(simulate(load(args.scenario), "c2", "proposed"))
+    rows = [{"setting": "proposed_c2", **{k: base[k] for k in KEYS}}]
+    print(json.dumps(rows[0]), flush=True)
+    for label, hqp in SETTINGS:
+        r = simulate(load(args.scenario, {"planner": {"hqp": hqp}}), "hqp", "proposed", "qp")
+        m = metrics(r)
+        row = {"setting": label, "hqp": hqp, "status": r.status, **{k: m[k] for k in KEYS}}
+        row["energy_saving_pct"] = 100.0 * (1.0 - m["energy"] / base["energy"])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(rows, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
