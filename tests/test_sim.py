@@ -434,3 +434,12 @@ def test_fault_aware_allocation_tracks_better_after_the_fault():
     pinv = metrics(simulate(sc, "c1", "proposed", "pinv"))
     qp = metrics(simulate(sc, "c1", "proposed", "qp"))
     assert qp["iae_pos"] < 0.5 * pinv["iae_pos"]
+
+
+def test_an_unknown_scenario_key_is_named():
+    from uvms_opt.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match=r"plant\.max_thurst: unknown key; expected one of"):
+        load("line", {"plant": {"max_thurst": 5.0}})
+    with pytest.raises(ParameterError, match=r"estimator\.hinf_ekf\.T_d: unknown key"):
+        load("line", {"estimator": {"hinf_ekf": {"T_d": 5.0}}})

@@ -43,6 +43,50 @@ __all__ = ["PlantConfig", "Scenario", "SensorConfig", "load"]
 
 _CURRENTS = ("paper", "none")
 
+_ESTIMATOR_KEYS = {
+    "prediction": None, "model_error": None, "disturbance_time": None,
+    "sigma_floor": None, "zeta_sigma": None, "augment": None,
+}  # fmt: skip
+#: Every key a scenario table may hold (None: a value; a dict: a sub-table). A key not
+#: listed is a typo until proven otherwise, and is rejected with the accepted ones.
+_LAYOUT: dict[str, Any] = {
+    "name": None, "seed": None, "duration": None,
+    "trajectory": {"kind": None},
+    "planner": {
+        "variant": None, "dt": None, "K_f": None, "K_s": None, "alpha": None, "lam": None,
+        "t_s": None, "K_zeta": None, "table5_reading": None, "w_reading": None, "roll": None,
+        "hqp": None,  # checked by planning.hqp.settings_from_table
+    },
+    "controller": {
+        "k1": None, "k2": None, "k_E": None, "ee_scaling": None, "T": None,
+        "fuzzy": {"rho_max": None, "scales": None, "epsilon": None},
+        "hinf": {"q_e": None, "q_edot": None, "r": None, "gamma": None},
+    },
+    "estimator": {**_ESTIMATOR_KEYS, **{name: dict(_ESTIMATOR_KEYS) for name in CONTROLLERS}},
+    "plant": {
+        "uncertainty": None, "uncertainty_mode": None, "payload_mass": None,
+        "payload_net_weight": None, "current": None, "time_constant": None,
+        "efficiency": None, "max_thrust": None, "max_torque": None, "substeps": None,
+        "fault": {"actuator": None, "value": None, "start": None},
+    },
+    "sensors": {
+        "position_mean": None, "position_sigma": None, "attitude_mean_deg": None,
+        "attitude_sigma_deg": None, "joint_mean_deg": None, "joint_sigma_deg": None,
+        "dropout": None,
+    },
+}  # fmt: skip
+
+
+def _check_keys(d: Mapping[str, Any], layout: Mapping[str, Any], path: str = "") -> None:
+    """Reject keys the layout does not know, naming the field and the accepted keys."""
+    for key, value in d.items():
+        name = f"{path}.{key}" if path else str(key)
+        if key not in layout:
+            raise ParameterError(name, f"unknown key; expected one of {sorted(layout)}")
+        sub = layout[key]
+        if isinstance(sub, dict) and isinstance(value, Mapping):
+            _check_keys(value, sub, name)
+
 
 @dataclass(frozen=True)
 class PlantConfig:
@@ -201,6 +245,7 @@ class Scenario:
     def from_table(cls, d: Mapping[str, Any], n_joints: int = 3) -> Scenario:
         """Validate a whole scenario table."""
         n_dof = 6 + n_joints
+        _check_keys(d, _LAYOUT)
         seed = d.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
             raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
