@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..exceptions import UvmsError
-from . import compare_cmd, model_cmd, plan_cmd, report_cmd, simulate_cmd
+from . import bench_cmd, compare_cmd, model_cmd, plan_cmd, report_cmd, simulate_cmd
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (model_cmd, plan_cmd, simulate_cmd, compare_cmd, report_cmd)
+_COMMANDS = (model_cmd, plan_cmd, simulate_cmd, compare_cmd, report_cmd, bench_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1299,6 +1299,7 @@ class HierarchicalPlanner(KinematicPlanner):
             [f"{name} upper" for name in inputs] + [f"{name} lower" for name in inputs]
         )
         self._log: _Log | None = None
+        self._hold: np.ndarray | None = None  # holding force of the last built step
         self._restoring = model.with_options(damping=False, lift=False)
 
     # ------------------------------------------------------------------ structure
@@ -1360,9 +1361,12 @@ class HierarchicalPlanner(KinematicPlanner):
         xi = conf.xi
         needs_force = s.actuator or s.effort_level is not None or s.effort_weight > 0.0
         M, bias = self._no_force, self._no_rhs
+        self._hold = None
         if needs_force:
             M = self.model.mass_matrix(xi)
             bias = self.model.bias_forces(xi, zp)
+            if s.actuator:  # for the report of rows widened to their holding force
+                self._hold = self._b_scaled @ (bias - dh)
         lb, ub, E, e, G, h = _hard_constraints(
             idx, s.v_max, xi[6:], self._q_lower, self._q_upper, s.joint_margin, s.joint_gain,
             self.dt, M, bias, zp, dh, self._b_scaled, self._f_lower, self._f_upper,
@@ -1446,7 +1450,7 @@ class HierarchicalPlanner(KinematicPlanner):
         stack = self.build_stack(conf, t, zeta_prev, delta_hat)
         fallback = None if zeta_prev is None else np.asarray(zeta_prev, float)[self.index]
         result = solve_stack(stack, self.settings, fallback)
-        widened = self._beyond_holding(conf.xi, zeta_prev, delta_hat)
+        widened = self._beyond_holding()
         if widened:  # reported like a relaxation: the bound was not kept
             result = replace(
                 result,
@@ -1455,15 +1459,11 @@ class HierarchicalPlanner(KinematicPlanner):
             )
         return result
 
-    def _beyond_holding(
-        self, xi: np.ndarray, zeta_prev: np.ndarray | None, delta_hat: np.ndarray | None
-    ) -> tuple[str, ...]:
-        """Actuators whose holding force B⁺(n − δ̂) is beyond its bound (their rows widened)."""
-        if not self.settings.actuator:
+    def _beyond_holding(self) -> tuple[str, ...]:
+        """Actuators whose holding force B⁺(n − δ̂) at the last built step is beyond its bound."""
+        hold = self._hold
+        if hold is None:
             return ()
-        zp = self._zero if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
-        dh = self._zero if delta_hat is None else np.asarray(delta_hat, dtype=float)
-        hold = self._b_scaled @ (self.model.bias_forces(xi, zp) - dh)
         m = hold.shape[0]
         up, low = self._row_labels[:m], self._row_labels[m : 2 * m]
         return tuple(f"{up[i]} (holding)" for i in np.flatnonzero(hold > self._f_upper)) + tuple(
