@@ -63,7 +63,7 @@ def test_solve_two_backends_and_a_failing_one(recorded, monkeypatch) -> None:
     assert {"daqp", "daqp warm", "quadprog", "daqp-native"} <= rows.keys()
     assert rows["daqp"].success_rate == 1.0
     assert rows["daqp"].error_max < 1e-8
-    assert set(refs.values()) <= {"quadprog", "clarabel"}
+    assert set(refs.values()) <= {"quadprog", "daqp", "clarabel"}
     assert json.dumps([s.as_dict() for s in rows.values()])  # JSON-ready
 
     real = qpsolvers.solve_problem

@@ -19,7 +19,10 @@ returns no multipliers, e.g. cvxpy here); ``error``: ``‖x − x_ref‖_∞``.
 
 **Reference.** quadprog (Goldfarb–Idnani dual active set, dense, exact to
 rounding on these well-conditioned problems; a code independent of the default
-daqp) or, where quadprog fails, clarabel at 1e-12 tolerances. An active-set
+daqp), or daqp where quadprog is not installed (it is an optional, GPL extra;
+the reference is then exact but not independent of the default), or, where
+both fail, clarabel at 1e-12 tolerances (which stops up to ~1e-6 off along the
+nearly flat directions of the HQP's level QPs). An active-set
 method ends on the exact KKT point of its final working set, whereas an
 interior-point method stops at a tolerance; both references are reported in
 ``reference`` per problem.
@@ -183,7 +186,7 @@ def reference_solution(rec: QPRecord) -> tuple[np.ndarray | None, str]:
     """The reference point of ``rec`` and which solver gave it (module docstring)."""
     installed = available_backends()
     candidates: tuple[tuple[str, dict[str, Any]], ...] = (
-        ("quadprog", {}), ("clarabel", _REF_OPTIONS),
+        ("quadprog", {}), ("daqp", {}), ("clarabel", _REF_OPTIONS),
     )  # fmt: skip
     for backend, opts in candidates:
         if backend not in installed:
