@@ -12,10 +12,11 @@ from the ``.npz`` / JSON set of :mod:`uvms_opt.bench.problems`; its name is
 ``<origin>-<scenario>-<step>-<key>`` (spaces replaced), so qpbenchmark's
 per-problem results can be traced back to the control period that built it.
 
-Written against qpbenchmark's documented interface (``description``, ``title``,
-``sparse_only``, ``define_tolerances``, ``__iter__``; ``Tolerance(cost, primal,
-dual, gap, runtime)``); qpbenchmark was not installed where this was written,
-so this adapter is untested against it.
+Checked against qpbenchmark 2.7.1 (``description``, ``title``, ``sparse_only``,
+``define_tolerances``, ``__iter__``; ``Tolerance(primal, dual, gap, runtime)``):
+the set instantiates and yields its problems (``python benchmarks/uvms_opt_qps.py``
+prints the first ones); a full ``qpbenchmark ... run`` over the 21 000 recorded
+problems takes long and was not run here.
 """
 
 from __future__ import annotations
@@ -63,9 +64,10 @@ class UvmsOptQps(TestSet):
     def define_tolerances(self) -> None:
         """Tolerances: a 50 Hz loop needs answers within the period (runtime 20 ms)."""
         self.tolerances = {
-            "default": Tolerance(cost=1000.0, primal=1e-6, dual=1e-6, gap=1e-6, runtime=0.02),
-            "high_accuracy": Tolerance(cost=1000.0, primal=1e-9, dual=1e-9, gap=1e-9, runtime=0.02),
-            "low_accuracy": Tolerance(cost=1000.0, primal=1e-3, dual=1e-3, gap=1e-3, runtime=0.02),
+            "default": Tolerance(primal=1e-6, dual=1e-6, gap=1e-6, runtime=0.02),
+            "mid_accuracy": Tolerance(primal=1e-6, dual=1e-6, gap=1e-6, runtime=0.02),
+            "high_accuracy": Tolerance(primal=1e-9, dual=1e-9, gap=1e-9, runtime=0.02),
+            "low_accuracy": Tolerance(primal=1e-3, dual=1e-3, gap=1e-3, runtime=0.02),
         }
 
     def __iter__(self) -> Iterator[Problem]:
@@ -74,3 +76,12 @@ class UvmsOptQps(TestSet):
             qp = rec.problem()
             name = f"{rec.origin}-{rec.scenario}-{rec.step}-{rec.name}".replace(" ", "_")
             yield Problem.from_qpsolvers(qp, name)
+
+
+if __name__ == "__main__":  # smoke check: the set instantiates and yields problems
+    import itertools
+
+    test_set = UvmsOptQps()
+    for problem in itertools.islice(iter(test_set), 3):
+        print(problem.name, problem.P.shape)
+    print(sorted(test_set.tolerances), sorted(test_set.solvers))
