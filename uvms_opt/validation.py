@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ParameterError
+from .exceptions import DimensionError, ParameterError
 
-__all__ = ["choice", "flag", "merge_tables", "number", "table", "vector"]
+__all__ = ["choice", "flag", "gain_vector", "merge_tables", "number", "table", "vector"]
 
 
 def table(d: Mapping[str, Any], key: str, path: str = "") -> Mapping[str, Any]:
@@ -74,3 +74,18 @@ def merge_tables(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[st
         else:
             out[key] = value
     return out
+
+
+def gain_vector(value: object, size: int, name: str) -> np.ndarray:
+    """A read-only gain diagonal (size,) from a scalar (broadcast) or a vector, finite and ≥ 0."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected numbers, got {value!r}") from None
+    g = np.full(size, float(a)) if a.ndim == 0 else a.copy()
+    if g.shape != (size,):
+        raise DimensionError(name, (size,), g.shape)
+    if not (np.isfinite(g).all() and (g >= 0.0).all()):
+        raise ParameterError(name, f"gains must be finite and >= 0, got {g.tolist()}")
+    g.setflags(write=False)
+    return g

@@ -29,6 +29,7 @@ from numba import njit
 from ..estimation.base import StateEstimate
 from ..exceptions import DimensionError, ParameterError
 from ..model.uvms import UVMSModel
+from ..validation import gain_vector
 from .base import Controller, ControlOutput, Reference
 from .errors import tracking_errors
 from .fuzzy import FuzzyCompensator
@@ -37,20 +38,6 @@ from .idc import InertialDelayControl
 __all__ = ["TrackingController", "TrackingGains"]
 
 EeScaling = Literal["operational", "constant"]
-
-
-def _gain_vector(value: object, size: int, name: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"expected numbers, got {value!r}") from None
-    g = np.full(size, float(a)) if a.ndim == 0 else a.copy()
-    if g.shape != (size,):
-        raise DimensionError(name, (size,), g.shape)
-    if not (np.isfinite(g).all() and (g >= 0.0).all()):
-        raise ParameterError(name, f"must be finite and >= 0, got {g.tolist()}")
-    g.setflags(write=False)
-    return g
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,9 +84,9 @@ class TrackingGains:
                 f"expected one of ['operational', 'constant'], got {ee_scaling!r}",
             )
         return cls(
-            _gain_vector(k1, n_dof, "controller.k1"),
-            _gain_vector(k2, n_dof, "controller.k2"),
-            _gain_vector(k_E, 6, "controller.k_E"),
+            gain_vector(k1, n_dof, "controller.k1"),
+            gain_vector(k2, n_dof, "controller.k2"),
+            gain_vector(k_E, 6, "controller.k_E"),
             ee_scaling,  # type: ignore[arg-type]
         )
 

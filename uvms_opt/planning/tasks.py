@@ -17,10 +17,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..exceptions import DimensionError, ParameterError
+from ..exceptions import DimensionError
 from ..model.kinematics import task_jacobian
 from ..model.rotations import attitude_error
 from ..model.uvms import UVMSModel
+from ..validation import gain_vector
 from .schedules import AlphaSchedule
 from .trajectories import Trajectory, TrajectoryPoint
 
@@ -106,18 +107,6 @@ def _reference(trajectory: Trajectory, t: float) -> TrajectoryPoint:
     return trajectory.evaluate(t)
 
 
-def _gain(value: object, size: int, name: str) -> np.ndarray:
-    g = np.asarray(value, dtype=float)
-    if g.ndim == 0:
-        g = np.full(size, float(g))
-    if g.shape != (size,):
-        raise DimensionError(name, (size,), g.shape)
-    if not np.all(np.isfinite(g)) or np.any(g < 0.0):
-        raise ParameterError(name, "gains must be finite and >= 0")
-    g.setflags(write=False)
-    return g
-
-
 class EndEffectorTask(Task):
     """The primary task of (6)–(7): the end-effector pose follows a trajectory.
 
@@ -134,7 +123,7 @@ class EndEffectorTask(Task):
 
     def __init__(self, trajectory: Trajectory, gain: object = (4, 4, 4, 6, 6, 6)) -> None:
         self.trajectory = trajectory
-        self.gain = _gain(gain, 6, "K_f")
+        self.gain = gain_vector(gain, 6, "K_f")
 
     def compute_error(self, conf: Configuration, t: float) -> np.ndarray:  # noqa: D102
         ref = _reference(self.trajectory, t)
@@ -204,7 +193,7 @@ class CoordinationTask(Task):
         self.eta_s0 = np.asarray(eta_s0, dtype=float)
         if self.eta_s0.shape != (5,):
             raise DimensionError("eta_s0", (5,), self.eta_s0.shape)
-        self.gain = _gain(gain, 5, "K_s")
+        self.gain = gain_vector(gain, 5, "K_s")
         self._p0 = trajectory.evaluate(0.0).position.copy()
 
     def desired(self, t: float) -> np.ndarray:
@@ -250,7 +239,7 @@ class SelfMotionTask:
         k = np.asarray(K_zeta, dtype=float)
         if k.ndim != 1:
             raise DimensionError("K_zeta", (9,), k.shape)
-        self.K_zeta = _gain(k, k.shape[0], "K_zeta")
+        self.K_zeta = gain_vector(k, k.shape[0], "K_zeta")
         self.schedule = schedule
 
     def damping(self, t: float) -> np.ndarray:
