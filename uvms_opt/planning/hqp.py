@@ -120,17 +120,14 @@ from ..qp import DEFAULT_BACKEND, QPResult, check_backend, solve
 from ..qp.daqp_native import solve_daqp
 from .closed_form import RCOND, WReading, paper_motion_distribution
 from .config import PlannerConfig
-from .planner import VELOCITIES, KinematicPlanner, Plan
+from .planner import VELOCITIES, KinematicPlanner, Plan, build_tasks
 from .roll import StaticRoll
-from .schedules import AlphaSchedule
 from .tasks import (
     Configuration,
     CoordinationTask,
     EndEffectorTask,
     SelfMotionTask,
-    coordination_matrix,
 )
-from .trajectories import paper_circle, paper_line
 
 __all__ = [
     "HQPPlan",
@@ -1544,21 +1541,8 @@ def build_hqp_planner(
     (metric I), ``c2`` with the coordination task, ``c1`` also with the
     self-motion damping. ``metric`` defaults to :func:`hqp_metric`.
     """
-    xi = model.initial_state()[0] if xi0 is None else np.asarray(xi0, dtype=float)
-    pose = model.forward_kinematics(xi)
-    make = paper_line if config.trajectory == "line" else paper_circle
-    trajectory = make(pose[:3, 3], pose[:3, :3])
-    primary = EndEffectorTask(trajectory, config.K_f)
-    secondary = self_motion = None
-    if config.variant != "pinv":
-        eta_s0 = np.concatenate([xi[3:6], xi[6:8]])
-        secondary = CoordinationTask(
-            trajectory, coordination_matrix(*config.alpha), eta_s0, config.K_s
-        )
-    if config.variant in ("c1", "c1_explicit"):
-        self_motion = SelfMotionTask(config.K_zeta, AlphaSchedule(config.lam, config.t_s))
-    roll = StaticRoll(model) if config.roll == "static" else None
+    t = build_tasks(model, config, xi0)
     return HierarchicalPlanner(
-        model, primary, secondary, self_motion, config.dt, roll, settings,
+        model, t.primary, t.secondary, t.self_motion, config.dt, t.roll, settings,
         hqp_metric(config) if metric is None else metric,
     )  # fmt: skip

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,7 +35,9 @@ __all__ = [
     "ClosedLoopPlanner",
     "KinematicPlanner",
     "Plan",
+    "PlannerTasks",
     "build_planner",
+    "build_tasks",
     "integrate_configuration",
 ]
 
@@ -311,19 +313,30 @@ class ClosedLoopPlanner(KinematicPlanner):
         return self.resolver.resolve(conf.jacobian, v_e, jac_s, v_s, damping, zeta_prev)
 
 
-def build_planner(
+class PlannerTasks(NamedTuple):
+    """The tasks of a planner configuration (what the closed form and the HQP both resolve)."""
+
+    primary: EndEffectorTask
+    secondary: CoordinationTask | None
+    self_motion: SelfMotionTask | None
+    roll: StaticRoll | None
+
+
+def build_tasks(
     model: UVMSModel, config: PlannerConfig, xi0: np.ndarray | None = None
-) -> ClosedLoopPlanner:
-    """The planner of ``config`` on ``model``, with the reference starting at the pose of ξ0."""
+) -> PlannerTasks:
+    """The tasks of ``config``, the reference starting at the end-effector pose of ξ0.
+
+    ``config.variant`` picks them: ``pinv`` the end-effector task only, ``c2``
+    with the coordination task (39), ``c1`` (and ``c1_explicit``) also with the
+    self-motion term of (7).
+    """
     xi = model.initial_state()[0] if xi0 is None else np.asarray(xi0, dtype=float)
     pose = model.forward_kinematics(xi)
     make = paper_line if config.trajectory == "line" else paper_circle
     trajectory = make(pose[:3, 3], pose[:3, :3])
     primary = EndEffectorTask(trajectory, config.K_f)
     variant = Variant(config.variant)
-    resolver = ClosedFormResolver(
-        variant, model.thrusters.actuated, paper_motion_distribution(), config.w_reading
-    )
     secondary = self_motion = None
     if variant is not Variant.PINV:
         eta_s0 = np.concatenate([xi[3:6], xi[6:8]])
@@ -333,4 +346,18 @@ def build_planner(
     if variant in (Variant.C1, Variant.C1_EXPLICIT):
         self_motion = SelfMotionTask(config.K_zeta, AlphaSchedule(config.lam, config.t_s))
     roll = StaticRoll(model) if config.roll == "static" else None
-    return ClosedLoopPlanner(model, resolver, primary, secondary, self_motion, config.dt, roll)
+    return PlannerTasks(primary, secondary, self_motion, roll)
+
+
+def build_planner(
+    model: UVMSModel, config: PlannerConfig, xi0: np.ndarray | None = None
+) -> ClosedLoopPlanner:
+    """The planner of ``config`` on ``model``, with the reference starting at the pose of ξ0."""
+    tasks = build_tasks(model, config, xi0)
+    resolver = ClosedFormResolver(
+        Variant(config.variant), model.thrusters.actuated, paper_motion_distribution(),
+        config.w_reading,
+    )  # fmt: skip
+    return ClosedLoopPlanner(
+        model, resolver, tasks.primary, tasks.secondary, tasks.self_motion, config.dt, tasks.roll
+    )
