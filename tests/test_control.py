@@ -225,6 +225,64 @@ def test_gains_validation() -> None:
         TrackingGains.make(K_P, K_V, np.ones(6), "diagonal")
     with pytest.raises(ParameterError, match=r"controller\.k2"):
         TrackingGains.make(K_P, "fast", np.ones(6))
+    with pytest.raises(ParameterError, match=r"controller\.ee_law: expected one of"):
+        TrackingGains.make(K_P, K_V, np.ones(6), ee_law="first")
+    with pytest.raises(ParameterError, match=r"controller\.ee_scaling.*'operational'"):
+        TrackingGains.make(K_P, K_V, np.ones(6), "constant", ee_law="priority")
+
+
+# ------------------------------------------------------- the end-effector position with priority
+
+
+def test_priority_law_realizes_the_commanded_end_effector_acceleration(
+    model: uvms_opt.UVMSModel, rng: np.random.Generator
+) -> None:
+    """On the nominal model, u_φ = 0 and the forward dynamics of u give p̈_E = p̈*.
+
+    The roll moves with the arm (M couples them), so the end-effector's
+    acceleration holds only if the law accounts for the roll acceleration its
+    own force causes; the joint-space law (20) misses it by the roll's share.
+    """
+    xi, _ = model.initial_state()
+    xi = xi + rng.normal(0.0, 0.05, model.n_dof)
+    xi[6] = 0.4  # the arm swung out of the vehicle's plane of symmetry
+    zeta = rng.normal(0.0, 0.1, model.n_dof)
+    pose = model.forward_kinematics(xi)
+    ref = Reference(
+        xi + 0.01, zeta * 0.5, rng.normal(0.0, 0.2, model.n_dof),
+        pose[:3, 3] - [0.02, -0.01, 0.03], pose[:3, :3],
+        rng.normal(0.0, 0.1, 6), rng.normal(0.0, 0.3, 6),
+    )  # fmt: skip
+    k_E = np.array([4.0, 9.0, 16.0, 4.0, 4.0, 4.0])
+    gains = TrackingGains.from_bandwidth(OMEGA, k_E, ee_law="priority")
+    out = TrackingController(model, gains, DT).compute(
+        0.0, StateEstimate(xi, zeta), ref, np.zeros(9)
+    )
+    assert abs(out.u[3]) < 1e-9
+    zeta_dot = model.forward_dynamics(xi, zeta, out.u)
+    h = 1e-6
+    xi_dot = model.xi_dot(xi, zeta)
+    j_dot = (model.jacobian(xi + h * xi_dot) - model.jacobian(xi - h * xi_dot)) / (2 * h)
+    p_ddot = model.jacobian(xi)[:3] @ zeta_dot + j_dot[:3] @ zeta
+    e_p = pose[:3, 3] - ref.ee_position
+    e_v = model.jacobian(xi)[:3] @ zeta - ref.ee_velocity[:3]
+    wanted = ref.ee_acceleration[:3] - 2.0 * np.sqrt(k_E[:3]) * e_v - k_E[:3] * e_p
+    np.testing.assert_allclose(p_ddot, wanted, atol=1e-6)
+    # the law as printed, with its roll force dropped, does not realize it
+    term = TrackingController(model, TrackingGains.from_bandwidth(OMEGA, k_E), DT)
+    u = term.compute(0.0, StateEstimate(xi, zeta), ref, np.zeros(9)).u
+    u[3] = 0.0
+    assert np.linalg.norm(model.jacobian(xi)[:3] @ model.forward_dynamics(xi, zeta, u)
+                          + j_dot[:3] @ zeta - wanted) > 0.1  # fmt: skip
+
+
+def test_priority_law_needs_the_end_effector_velocity(model: uvms_opt.UVMSModel) -> None:
+    gains = TrackingGains.from_bandwidth(OMEGA, np.ones(6), ee_law="priority")
+    ref = hold_reference(model)
+    with pytest.raises(ParameterError, match=r"reference: .*ee_velocity"):
+        TrackingController(model, gains, DT).compute(
+            0.0, StateEstimate(ref.xi, ref.zeta), ref, np.zeros(9)
+        )
 
 
 # ----------------------------------------------------------------------------- H∞ baseline
@@ -295,6 +353,7 @@ def test_shipped_scenarios_configure_every_controller(model: uvms_opt.UVMSModel)
         (("k1",), [1.0] * 8, "controller.k1"),
         (("T",), 0.0, "controller.T"),
         (("ee_scaling",), "joint", "controller.ee_scaling"),
+        (("ee_law",), "first", "controller.ee_law"),
         (("fuzzy", "scales"), [0.0] * 9, "controller.fuzzy.scales"),
         (("hinf", "gamma"), 0.5, "controller.hinf.gamma"),
     ],

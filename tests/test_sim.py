@@ -16,6 +16,7 @@ from uvms_opt.model.uvms import UVMSModel
 from uvms_opt.sim import load, metrics, plant_parameters, simulate
 from uvms_opt.sim.result import SimulationResult, allocate_result
 from uvms_opt.sim.storage import read_parquet, run_record, save_run
+from uvms_opt.validation import merge_tables
 
 SHORT = {"duration": 5.0}
 N_SHORT = 251  # 5 s at 20 ms, both ends included
@@ -171,20 +172,17 @@ def test_ideal_plant_error_comes_from_the_unactuated_roll(ideal_run, model):
     assert metrics(r)["max_ee_error_position"] < shift < 0.02
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="roll is unactuated and the SPEC §6 plan keeps it at 0, but at the plan's end "
-    "configuration the arm's weight puts ~0.33 N·m on roll against a restoring stiffness "
-    "of ~17 N·m/rad: the vehicle must roll ~-1.1 deg, which moves the end-effector ~15 mm; "
-    "the J^T k_E e_E term recovers ~5 mm against the joint-space tracking of the roll-free "
-    "plan, leaving ~11 mm (EKF, IDC and fuzzy are inactive: delta = 0; see the test above). "
-    "planner.roll = 'static' (plan at the restoring moment's roll) ends at 0.12 mm but "
-    "peaks at 20 mm: near q1 = 0 the roll-free J cannot turn the end-effector about x_B "
-    "and the plan answers the roll with a 2.4 deg pitch excursion (docs/model.md §8)",
-)
-def test_ideal_plant_tracks_within_1mm(ideal_run):
-    assert ideal_run.ok
-    assert metrics(ideal_run)["max_ee_error_position"] < 1e-3
+@pytest.mark.parametrize("scenario", ["line", "circle"])
+def test_ideal_plant_tracks_within_1mm(scenario):
+    """With the end-effector position given priority through the underactuated
+    dynamics (``controller.ee_law = "priority"``), proposed_c1 keeps the
+    end-effector within 1 mm of its path although the plant rolls as the test
+    above says (the law as printed leaves that roll's 10.9 mm; docs/model.md §9)."""
+    r = simulate(load(scenario, merge_tables(IDEAL, {"controller": {"ee_law": "priority"}})))
+    assert r.ok and r.method == "proposed_c1"
+    assert metrics(r)["max_ee_error_position"] < 1e-3
+    assert np.abs(r.xi[:, 3]).max() > np.radians(0.5)  # the roll is there all the same
+    assert np.abs(r.u[:, 3]).max() < 1e-6  # and the law asks nothing of it
 
 
 # --- divergence -----------------------------------------------------------------------

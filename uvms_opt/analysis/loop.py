@@ -213,6 +213,8 @@ class SampledLoop:
         traj = planner_obj.trajectory.evaluate_many(self.plan.time)
         self._ref_position = np.asarray(traj.position)
         self._ref_rotation = np.ascontiguousarray(traj.rotation)
+        self._ref_velocity = np.asarray(traj.velocity)
+        self._ref_acceleration = np.asarray(traj.acceleration)
         self._ekf_config = scenario.estimator_for(controller)
         self._ekf_variance = (
             np.maximum(scenario.sensors.noise.sigma, self._ekf_config.sigma_floor) ** 2
@@ -359,8 +361,9 @@ class SampledLoop:
     def _reference(self, k: int) -> Reference:
         p = self.plan
         return Reference(
-            p.xi[k], p.zeta[k], p.zeta_dot[k], self._ref_position[k], self._ref_rotation[k]
-        )
+            p.xi[k], p.zeta[k], p.zeta_dot[k], self._ref_position[k], self._ref_rotation[k],
+            self._ref_velocity[k], self._ref_acceleration[k],
+        )  # fmt: skip
 
     def _ekf_rk4(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.ekf is None:

@@ -52,6 +52,8 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
         Named ``"<group>: <what>"`` with group ``model``, ``planner``,
         ``estimator``, ``controller``, ``allocation``, ``plant``.
     """
+    from dataclasses import replace
+
     from ..allocation import PseudoInverseAllocator
     from ..allocation.qp import QPAllocator
     from ..control import ControllerConfig, Reference, build_controller, tracking_errors
@@ -128,7 +130,10 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
     # --- estimator and controller (bench_control.py)
     k = len(plan.time) // 3
     p = build_planner(model, config).trajectory.evaluate(float(plan.time[k]))
-    ref = Reference(plan.xi[k], plan.zeta[k], plan.zeta_dot[k], p.position, p.rotation)
+    ref = Reference(
+        plan.xi[k], plan.zeta[k], plan.zeta_dot[k], p.position, p.rotation,
+        p.velocity, p.acceleration,
+    )  # fmt: skip
     xi = plan.xi[k] + rng.normal(0.0, 0.01, model.n_dof)
     zeta = plan.zeta[k] + rng.normal(0.0, 0.01, model.n_dof)
     est = StateEstimate(xi, zeta, disturbance=rng.normal(0.0, 5.0, model.n_dof))
@@ -146,6 +151,8 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
 
     proposed = build_controller("proposed", model, cfg, dt)
     ctc = build_controller("ctc", model, cfg, dt)
+    cfg_priority = replace(cfg, gains=replace(cfg.gains, ee_law="priority"))
+    ctc_priority = build_controller("ctc", model, cfg_priority, dt)
     hinf = build_controller("hinf_ekf", model, cfg, dt)
     idc = proposed.idc  # type: ignore[attr-defined]
     fuzzy = proposed.fuzzy  # type: ignore[attr-defined]
@@ -156,6 +163,8 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
         ("estimator: EKF (18 states)", lambda: ekf_step(ekf)),
         ("estimator: EKF (27 states, disturbance)", lambda: ekf_step(ekf_aug)),
         ("controller: tracking law alone (ctc)", lambda: ctc.compute(0.0, est, ref, tau)),
+        ("controller: tracking law, end-effector priority (ctc)",
+         lambda: ctc_priority.compute(0.0, est, ref, tau)),
         ("controller: IDC update", lambda: idc.update(M, zeta, n_star, tau)),
         ("controller: fuzzy compensation", lambda: fuzzy.compensation(e, n_star)),
         ("controller: tracking law + IDC + fuzzy (proposed)",

@@ -32,6 +32,10 @@ class Reference:
         End-effector reference p_Ed in NED (3,) [m].
     ee_rotation
         End-effector reference R_Ed (3, 3), end-effector to NED.
+    ee_velocity, ee_acceleration
+        ẋ_Ed = [ṗ_Ed; ω_Ed] and ẍ_Ed (6,) in NED [m/s, rad/s; m/s², rad/s²],
+        needed by laws that command the end-effector's acceleration (None:
+        not given).
     """
 
     xi: np.ndarray
@@ -39,6 +43,8 @@ class Reference:
     zeta_dot: np.ndarray
     ee_position: np.ndarray
     ee_rotation: np.ndarray
+    ee_velocity: np.ndarray | None = None
+    ee_acceleration: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)

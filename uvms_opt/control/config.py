@@ -28,7 +28,7 @@ from .base import Controller
 from .fuzzy import FuzzyCompensator
 from .hinf import HInfinityController, HInfinityDesign
 from .idc import InertialDelayControl
-from .tracking import TrackingController, TrackingGains
+from .tracking import EE_LAWS, TrackingController, TrackingGains
 
 __all__ = ["CONTROLLERS", "ControllerConfig", "build_controller"]
 
@@ -68,6 +68,7 @@ class ControllerConfig:
             vector(c, "k_E", 6, 0.0, 1e4, p),
             choice(c, "ee_scaling", ("operational", "constant"), p),
             n_dof,
+            choice(c, "ee_law", EE_LAWS, p),
         )
         f = table(c, "fuzzy", p)
         fp = f"{p}.fuzzy"

@@ -16,6 +16,37 @@ inertia, so that :math:`k_E` [1/s²] is the stiffness the end-effector term
 adds to the end-effector's own acceleration (:math:`J M^{*-1} J^T K_E e_E =
 \mathrm{diag}(k_E) e_E`) whatever the arm's configuration. ``"constant"``
 takes :math:`K_E = \mathrm{diag}(k_E)` [N/m, N·m/rad] as printed.
+
+**The end-effector position with priority** (``ee_law = "priority"``;
+docs/model.md §9). Roll is not actuated, so the force the law asks on roll is
+dropped by the allocator and the roll the plant takes moves the end-effector;
+with ``ee_law = "term"`` (default, SPEC §7's reading of (20)) the Jᵀ K_E e_E
+term has to take that back against the joint-space tracking of the roll-free
+plan, and on the ideal plant it leaves 10.9 mm. The priority law instead commands the
+end-effector position's acceleration exactly through the underactuated
+dynamics: with the roll row of :math:`M^* \dot ζ + n^* − \hat δ = τ` (τ_φ = 0)
+solved for the roll acceleration,
+
+.. math::
+
+    \dot p = −M_{φφ}^{-1}(M_{φa} \dot ζ_a + c_φ),\qquad
+    \ddot p_E = \bar J \dot ζ_a + b,\qquad
+    \bar J = J_{p,a} − J_{p,φ} M_{φφ}^{-1} M_{φa},
+
+(a the eight actuated coordinates, :math:`c = n^* − \hat δ`), the actuated
+accelerations are :math:`\dot ζ_a = a_0 + \bar J^{\#}(\ddot p_E^* − b − \bar J a_0)`
+with :math:`\bar J^{\#} = \bar M^{-1}\bar J^T(\bar J \bar M^{-1} \bar J^T)^{-1}`
+the inverse consistent with the reduced inertia :math:`\bar M` (the Schur
+complement of :math:`M_{φφ}`), :math:`\ddot p_E^* = \ddot p_{Ed} − 2\sqrt{k_E}\,
+\dot e_p − k_E e_p` and :math:`a_0` the joint-space acceleration of (20) with
+the orientation part of the end-effector term. The joint-space tracking then
+acts only where it does not move the end-effector position; :math:`\bar J`
+has rank 3 in every configuration (the vehicle translates), so the law has no
+singularity. The force is :math:`u = M^* [\dot ζ_a; \dot p] + c` (u_φ = 0).
+On the ideal plant it holds the end-effector within 0.2 mm; on the full plant
+(payload, current, model error, noise, lag together) the arm and the passive
+roll it now steers fall into a growing oscillation (roll up to 15–30°), so the
+shipped scenarios keep ``"term"`` (docs/model.md §9, ``analysis/ee_law.py``).
 """
 
 from __future__ import annotations
@@ -31,13 +62,18 @@ from ..exceptions import DimensionError, ParameterError
 from ..model.uvms import UVMSModel
 from ..validation import gain_vector
 from .base import Controller, ControlOutput, Reference
-from .errors import tracking_errors
+from .errors import TrackingErrors, tracking_errors
 from .fuzzy import FuzzyCompensator
 from .idc import InertialDelayControl
 
-__all__ = ["TrackingController", "TrackingGains"]
+__all__ = ["EE_LAWS", "TrackingController", "TrackingGains"]
+
+_JDOT_STEP = 1e-6  # time step of the central difference for J̇ ζ [s]
 
 EeScaling = Literal["operational", "constant"]
+EeLaw = Literal["term", "priority"]
+EE_LAWS: tuple[str, ...] = ("term", "priority")
+"""How the end-effector error enters the law (see the module docstring)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,12 +91,17 @@ class TrackingGains:
         [N/m, N·m/rad] with ``"constant"``.
     ee_scaling
         How K_E is formed (see the module docstring).
+    ee_law
+        ``"term"`` (Jᵀ K_E e_E added to (20) as printed) or ``"priority"``
+        (the end-effector position first, through the underactuated
+        dynamics); see the module docstring.
     """
 
     k1: np.ndarray
     k2: np.ndarray
     k_E: np.ndarray
     ee_scaling: EeScaling = "operational"
+    ee_law: EeLaw = "term"
 
     @classmethod
     def from_bandwidth(
@@ -68,26 +109,43 @@ class TrackingGains:
         omega: np.ndarray,
         k_E: np.ndarray,
         ee_scaling: EeScaling = "operational",
+        ee_law: EeLaw = "term",
     ) -> TrackingGains:
         """Critically damped channels of natural frequency ω [rad/s]: k1 = ω², k2 = 2ω."""
         w = np.asarray(omega, dtype=float)
-        return cls.make(w**2, 2.0 * w, k_E, ee_scaling)
+        return cls.make(w**2, 2.0 * w, k_E, ee_scaling, ee_law=ee_law)
 
     @classmethod
     def make(
-        cls, k1: object, k2: object, k_E: object, ee_scaling: str = "operational", n_dof: int = 9
+        cls,
+        k1: object,
+        k2: object,
+        k_E: object,
+        ee_scaling: str = "operational",
+        n_dof: int = 9,
+        ee_law: str = "term",
     ) -> TrackingGains:
         """Validated gains (scalars broadcast); field names as in the scenario file."""
-        if ee_scaling not in ("operational", "constant"):
+        for field, value, accepted in (
+            ("ee_scaling", ee_scaling, ("operational", "constant")),
+            ("ee_law", ee_law, EE_LAWS),
+        ):
+            if value not in accepted:
+                raise ParameterError(
+                    f"controller.{field}", f"expected one of {list(accepted)}, got {value!r}"
+                )
+        if ee_law == "priority" and ee_scaling != "operational":
             raise ParameterError(
                 "controller.ee_scaling",
-                f"expected one of ['operational', 'constant'], got {ee_scaling!r}",
+                "ee_law = 'priority' takes k_E as an acceleration gain [1/s²]: "
+                "expected 'operational'",
             )
         return cls(
             gain_vector(k1, n_dof, "controller.k1"),
             gain_vector(k2, n_dof, "controller.k2"),
             gain_vector(k_E, 6, "controller.k_E"),
             ee_scaling,  # type: ignore[arg-type]
+            ee_law,  # type: ignore[arg-type]
         )
 
 
@@ -96,6 +154,41 @@ def _operational_force(M: np.ndarray, J: np.ndarray, f: np.ndarray) -> np.ndarra
     """Λ_E f = (J M^{-1} Jᵀ)^{-1} f (6,), for M (6+n, 6+n) and J (6, 6+n)."""
     lam_inv = J @ np.linalg.solve(M, np.ascontiguousarray(J.T))  # (6, 6)
     return np.linalg.solve(lam_inv, f)
+
+
+@njit(cache=True)
+def _priority_force(
+    M: np.ndarray,
+    c: np.ndarray,
+    J_p: np.ndarray,
+    b0: np.ndarray,
+    a0: np.ndarray,
+    p_ddot: np.ndarray,
+    act: np.ndarray,
+    un: np.ndarray,
+) -> np.ndarray:
+    """The force u (6+n,) of the priority law (module docstring).
+
+    M (6+n, 6+n), c = n* − δ̂ (6+n,), J_p the position rows of J (3, 6+n), b0 =
+    J̇_p ζ (3,), a0 the joint-space acceleration (6+n,), p_ddot the commanded
+    end-effector acceleration (3,) [m/s²], act/un the actuated and unactuated
+    coordinates' indices.
+    """
+    M_au = np.ascontiguousarray(M[act][:, un])
+    M_uu = np.ascontiguousarray(M[un][:, un])
+    G = np.linalg.solve(M_uu, np.ascontiguousarray(M[un][:, act]))  # M_φφ⁻¹ M_φa
+    c_u = np.linalg.solve(M_uu, c[un])
+    M_bar = np.ascontiguousarray(M[act][:, act]) - M_au @ G  # reduced inertia
+    J_u = np.ascontiguousarray(J_p[:, un])
+    J_bar = np.ascontiguousarray(J_p[:, act]) - J_u @ G  # p̈_E = J̄ ζ̇_a + b
+    b = b0 - J_u @ c_u
+    X = np.linalg.solve(M_bar, np.ascontiguousarray(J_bar.T))  # M̄⁻¹ J̄ᵀ (8, 3)
+    x = a0[act]
+    x = x + X @ np.linalg.solve(J_bar @ X, p_ddot - b - J_bar @ x)
+    acc = np.empty(M.shape[0])
+    acc[act] = x
+    acc[un] = -(G @ x) - c_u
+    return M @ acc + c
 
 
 class TrackingController(Controller):
@@ -135,6 +228,10 @@ class TrackingController(Controller):
         self.idc = idc
         self.fuzzy = fuzzy
         self._zero = np.zeros(model.n_dof)
+        actuated = model.thrusters.actuated
+        self._act = np.flatnonzero(actuated)
+        self._un = np.flatnonzero(~actuated)
+        self._kd_E = 2.0 * np.sqrt(gains.k_E[:3])  # critically damped end-effector position
 
     def reset(self) -> None:  # noqa: D102
         if self.idc is not None:
@@ -147,6 +244,35 @@ class TrackingController(Controller):
             f = _operational_force(M, jac, f)
         return f
 
+    def _priority(
+        self,
+        xi: np.ndarray,
+        zeta: np.ndarray,
+        err: TrackingErrors,
+        reference: Reference,
+        M: np.ndarray,
+        c: np.ndarray,
+        a0: np.ndarray,
+    ) -> np.ndarray:
+        """The force u of the priority law: the end-effector position first (module docstring)."""
+        if reference.ee_velocity is None or reference.ee_acceleration is None:
+            raise ParameterError(
+                "reference", "ee_law = 'priority' needs ee_velocity and ee_acceleration"
+            )
+        jac = err.jacobian
+        f = self.gains.k_E * err.e_E
+        f[:3] = 0.0  # the orientation stays a term of the joint-space acceleration
+        if f.any():
+            a0 = a0 - np.linalg.solve(M, jac.T @ _operational_force(M, jac, f))
+        # J̇_p ζ by a central difference along ξ̇ = J_ξ(ξ) ζ
+        h = _JDOT_STEP
+        xi_dot = self.model.xi_dot(xi, zeta)
+        j_p = self.model.jacobian(xi + h * xi_dot)[:3] - self.model.jacobian(xi - h * xi_dot)[:3]
+        b0 = j_p @ zeta / (2.0 * h)
+        e_v = jac[:3] @ zeta - reference.ee_velocity[:3]
+        p_ddot = reference.ee_acceleration[:3] - self._kd_E * e_v - self.gains.k_E[:3] * err.e_E[:3]
+        return _priority_force(M, c, jac[:3], b0, a0, p_ddot, self._act, self._un)
+
     def compute(  # noqa: D102
         self, t: float, estimate: StateEstimate, reference: Reference, tau_prev: np.ndarray
     ) -> ControlOutput:
@@ -155,13 +281,16 @@ class TrackingController(Controller):
         g = self.gains
         M = self.model.mass_matrix(xi)
         n = self.model.bias_forces(xi, zeta)
-        u = M @ (reference.zeta_dot - g.k2 * err.e_dot - g.k1 * err.e) + n
-        if g.k_E.any():
-            u -= err.jacobian.T @ self.end_effector_force(M, err.jacobian, err.e_E)
         delta_hat = self._zero
         if self.idc is not None:
             delta_hat = self.idc.update(M, zeta, n, np.asarray(tau_prev, dtype=float))
-            u -= delta_hat
+        a0 = reference.zeta_dot - g.k2 * err.e_dot - g.k1 * err.e
+        if g.ee_law == "priority":
+            u = self._priority(xi, zeta, err, reference, M, n - delta_hat, a0)
+        else:
+            u = M @ a0 + n - delta_hat
+            if g.k_E.any():
+                u -= err.jacobian.T @ self.end_effector_force(M, err.jacobian, err.e_E)
         u_fuzzy = self._zero
         if self.fuzzy is not None:
             u_fuzzy = self.fuzzy.compensation(err.e, delta_hat)

@@ -250,7 +250,10 @@ def simulate(
         else:
             estimate = est.step(z, tau_prev)
         xi_d, zeta_d, zeta_dot_d, plan_status = source.reference(k, t, estimate.zeta, delta_prev)
-        ref = Reference(xi_d, zeta_d, zeta_dot_d, traj.position[k], ref_rot[k])
+        ref = Reference(
+            xi_d, zeta_d, zeta_dot_d, traj.position[k], ref_rot[k],
+            traj.velocity[k], traj.acceleration[k],
+        )  # fmt: skip
         out = ctrl.compute(t, estimate, ref, tau_prev)
         a = alloc.allocate(out.u_c, t)
         res.compute_time[k] = _time.perf_counter() - c0

@@ -58,7 +58,8 @@ _LAYOUT: dict[str, Any] = {
         "hqp": None,  # checked by planning.hqp.settings_from_table
     },
     "controller": {
-        "k1": None, "k2": None, "k_E": None, "ee_scaling": None, "T": None,
+        "k1": None, "k2": None, "k_E": None, "ee_scaling": None, "ee_law": None,
+        "T": None,
         "fuzzy": {"rho_max": None, "scales": None, "epsilon": None},
         "hinf": {"q_e": None, "q_edot": None, "r": None, "gamma": None},
     },
