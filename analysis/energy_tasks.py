@@ -9,6 +9,7 @@ asks for the saving "at no worse IAE_pos".
 
 import argparse
 import json
+import os
 import sys
 from typing import Any
 
@@ -22,6 +23,19 @@ SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("static-effort gradient as level 1, k_g 1", {"gradient_level": 1, "gradient_gain": 1.0}),
     ("static-effort gradient as level 1, k_g 3", {"gradient_level": 1, "gradient_gain": 3.0}),
     ("weighted mode, effort weight 1", {"mode": "weighted", "effort_weight": 1.0}),
+    (
+        "holding task as level 1, |θ| ≤ 0.17 rad (defaults: T_h 5 s, λ 0.3)",
+        {"holding_level": 1, "pitch_limit": 0.17},
+    ),
+    (
+        "holding task as level 1, |θ| ≤ 0.17 rad, T_h 2 s, λ 0.1",
+        {"holding_level": 1, "pitch_limit": 0.17, "holding_time": 2.0, "holding_damping": 0.1},
+    ),
+    ("holding task as level 1, |θ| ≤ 0.1 rad", {"holding_level": 1, "pitch_limit": 0.1}),
+    (
+        "holding task as level 1, |θ| ≤ 0.17 rad, joint weight 5",
+        {"holding_level": 1, "pitch_limit": 0.17, "holding_joint_weight": 5.0},
+    ),
 )
 KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound")
 
@@ -42,8 +56,10 @@ def main() -> int:
         rows.append(row)
         print(json.dumps(row), flush=True)
     if args.out:
-        with open(args.out, "w") as f:
+        tmp = f"{args.out}.tmp"
+        with open(tmp, "w") as f:
             json.dump(rows, f, indent=2)
+        os.replace(tmp, args.out)
     return 0
 
 

@@ -458,6 +458,61 @@ def test_effort_gradient_task_descends_the_static_effort(model, c1_plan):
         assert rate(with_grad.zeta) < rate(planner.solve(conf, t, zp).zeta)
 
 
+PAYLOAD = np.array([0.0, 0.0, 9.81])  # 1 kg net in water at the end-effector, NED [N]
+
+
+def test_payload_force_is_recovered_from_the_joint_rows(model, rng):
+    hold = build_hqp_planner(model, config(), HQPSettings(holding_level=1))
+    for _ in range(5):
+        xi = model.initial_state()[0] + rng.normal(0.0, 0.2, 9)
+        delta = model.jacobian(xi)[:3].T @ PAYLOAD
+        np.testing.assert_allclose(hold.payload_force(xi, delta), PAYLOAD, atol=1e-9)
+        # the holding force: the restoring forces less the payload's, through B⁺
+        tau = model.restoring_forces(xi) - delta
+        np.testing.assert_allclose(
+            hold.holding_force(xi, PAYLOAD), model.thrusters.B_pinv @ tau, atol=1e-9
+        )
+
+
+def test_holding_task_lowers_the_holding_force_on_the_path_within_the_pitch_limit(model):
+    """Planned from the disturbance a payload makes, the holding level moves the
+    vehicle and the arm, in the end-effector task's null space, to where the payload
+    and the restoring moments cost less thrust; the pitch stays within its limit."""
+    from uvms_opt.planning.planner import integrate_configuration
+
+    limit = 0.1
+    settings = HQPSettings(
+        holding_level=1, pitch_limit=limit, holding_time=2.0, holding_damping=0.1
+    )
+    hold = build_hqp_planner(model, config(), settings)
+    assert hold.level_names == ("end_effector", "holding", "coordination", "regularization")
+    xi = model.initial_state()[0]
+    zeta = np.zeros(9)
+
+    weights = np.r_[np.ones(5), np.full(3, settings.holding_joint_weight)]
+
+    def holding_norm(x):  # what the level minimizes: the weighted holding force
+        return np.linalg.norm(weights * hold.holding_force(x, PAYLOAD))
+
+    start = holding_norm(xi)
+    for k in range(300):  # 6 s
+        t = k * hold.dt
+        zeta, result = hold.step(xi, t, zeta, model.jacobian(xi)[:3].T @ PAYLOAD)
+        assert result.status == "optimal"
+        xi = integrate_configuration(xi, zeta, hold.dt)
+        p_ref = hold.trajectory.evaluate(t + hold.dt).position
+        assert np.linalg.norm(model.forward_kinematics(xi)[:3, 3] - p_ref) < 1e-3
+        assert abs(xi[4]) <= limit + 1e-9
+    assert holding_norm(xi) < 0.6 * start
+    # without the holding level the coordination plan keeps the holding force
+    plain = build_hqp_planner(model, config())
+    x2, z2 = model.initial_state()[0], np.zeros(9)
+    for k in range(300):
+        z2, _ = plain.step(x2, k * plain.dt, z2, model.jacobian(x2)[:3].T @ PAYLOAD)
+        x2 = integrate_configuration(x2, z2, plain.dt)
+    assert holding_norm(x2) > 0.95 * start
+
+
 # ----------------------------------------------------------------------------- settings
 def test_settings_and_metric_are_validated(model):
     with pytest.raises(uvms_opt.ParameterError, match=r"hqp\.mode"):
@@ -468,6 +523,10 @@ def test_settings_and_metric_are_validated(model):
         HQPSettings(backend="no-such-solver")
     with pytest.raises(uvms_opt.ParameterError, match=r"hqp\.joint_gain"):
         HQPSettings(joint_gain=0.0)
+    for name, value in (("holding_time", 0.0), ("pitch_limit", 2.0), ("holding_level", -1),
+                        ("holding_damping", -1.0), ("holding_joint_weight", 0.0)):  # fmt: skip
+        with pytest.raises(uvms_opt.ParameterError, match=rf"hqp\.{name}"):
+            HQPSettings(**{name: value})
     from uvms_opt.planning import paper_motion_distribution
 
     with pytest.raises(uvms_opt.ParameterError, match="symmetric"):

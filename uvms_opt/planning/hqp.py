@@ -97,6 +97,25 @@ differences). A gradient task on the one-step effort itself would be a
 linearization of what the effort term already minimizes exactly. In the
 default strict stack nothing is left below the coordination task (8 = 6 + 2
 variables), so these act in weighted mode or when placed above it.
+
+That gradient treats δ̂ as a generalized force that does not move with the
+configuration, so it cannot see that moving the vehicle relative to the
+end-effector changes the payload's moments. ``holding_level`` adds the
+*holding* task, which does: the payload is a force at the end-effector,
+constant in NED, ``f_E = (J_{p,q}ᵀ)^+ δ̂_q`` from δ̂'s joint rows
+(:meth:`HierarchicalPlanner.payload_force`), and the holding force of a
+configuration is ``F_h(ξ) = B⁺(g*(ξ) − J_p(ξ)ᵀ f_E − δ̂_rest)`` with the rest of
+δ̂ held. The level asks ``Ḟ_h = −F_h/T_h`` (a Gauss–Newton step toward the
+least holding force, T_h = ``holding_time``): rows ``W_h ∂F_h/∂ξ J_ξ⁻¹ ζ =
+−W_h F_h/T_h`` (W_h weighs joint torques ``holding_joint_weight`` times the
+thrusts), Levenberg–Marquardt rows ``λ σ₁ ζ = 0`` (the least holding force is
+not zero, so an undamped step runs to the velocity bounds), and the ψ, q1 rows
+of (39) (``holding_anchor``), which keep the heading and the arm's swing the
+holding force barely sees. With the level on, the actuator rows also carry
+``∂F_h/∂ξ J_ξ⁻¹ ζ Δt``, so no step moves the *holding* force past a bound
+(without it the plan slid into configurations whose holding torque was beyond
+the joint-torque bound and then lost the path). ``pitch_limit`` bounds |θ|
+with a velocity damper (the attitude range the sensors need).
 """
 
 from __future__ import annotations
@@ -163,6 +182,7 @@ _SHORTCUT = "unconstrained"  # QPResult.backend when the shortcut answered
 _EMPTY = np.zeros(0)
 _NO_ROWS = np.zeros((0, 0))
 _GRADIENT_STEP = 1e-6  # forward-difference step of ∇_ξ c [m, rad]
+_LATERAL_ROWS = (2, 3)  # ψ and q1 among η_s = [φ, θ, ψ, q1, q2] of (39)
 
 
 # ----------------------------------------------------------------------------- settings
@@ -206,6 +226,23 @@ class HQPSettings:
     gradient_level, gradient_gain
         Insert the static-effort gradient task at this position (or None), with
         gain k_g [1/s].
+    holding_level, holding_time
+        Insert the holding task at this position (or None): the null-space
+        motion that brings the holding force, payload included, toward its
+        minimum in ``holding_time`` [s] (module docstring, *Energy*).
+    holding_joint_weight
+        Weight of the joint torques [1/m] against the thrusts in the holding
+        task's rows (20 = 60 N / 3 N·m: each row relative to its bound).
+    holding_damping
+        λ of the holding level's damping rows ``λ σ₁(A) ζ = 0``, relative to
+        its largest singular value (Levenberg–Marquardt).
+    holding_anchor
+        Weight, relative to σ₁(A), of the ψ and q1 rows of the coordination
+        task (39) in the holding level (0: none): they keep the heading and
+        the arm in the vehicle's plane, which the holding force barely sees.
+    pitch_limit
+        Hard bound |θ| ≤ pitch_limit [rad] by a velocity damper with
+        ``joint_gain`` (None: none).
     weight_base
         Weighted mode: level k (0 = top) of L gets ``weight_base**(L − 1 − k)``.
     relax
@@ -233,6 +270,12 @@ class HQPSettings:
     effort_weight: float = 0.0
     gradient_level: int | None = None
     gradient_gain: float = 1.0
+    holding_level: int | None = None
+    holding_time: float = 5.0
+    holding_joint_weight: float = 20.0
+    holding_damping: float = 0.3
+    holding_anchor: float = 1.0
+    pitch_limit: float | None = None
     weight_base: float = 10.0
     relax: bool = True
     rcond: float = RCOND
@@ -260,6 +303,15 @@ class HQPSettings:
             ("actuator_margin", 0.0 <= self.actuator_margin < 1.0, "in [0, 1)"),
             ("effort_weight", self.effort_weight >= 0.0, ">= 0"),
             ("gradient_gain", self.gradient_gain >= 0.0, ">= 0"),
+            ("holding_time", self.holding_time > 0.0, "> 0 [s]"),
+            ("holding_joint_weight", self.holding_joint_weight > 0.0, "> 0"),
+            ("holding_damping", self.holding_damping >= 0.0, ">= 0"),
+            ("holding_anchor", self.holding_anchor >= 0.0, ">= 0"),
+            (
+                "pitch_limit",
+                self.pitch_limit is None or 0.0 < self.pitch_limit < 1.5,
+                "None or in (0, 1.5) [rad]",
+            ),
             ("weight_base", self.weight_base >= 1.0, ">= 1"),
             ("rcond", 0.0 < self.rcond < 1.0, "in (0, 1)"),
             ("reg", 0.0 < self.reg < 1.0, "in (0, 1)"),
@@ -269,7 +321,8 @@ class HQPSettings:
             if not ok:
                 raise ParameterError(f"hqp.{name}", f"must be {accepted}")
         for name, level in (("effort_level", self.effort_level),
-                            ("gradient_level", self.gradient_level)):  # fmt: skip
+                            ("gradient_level", self.gradient_level),
+                            ("holding_level", self.holding_level)):  # fmt: skip
             if level is not None and level < 0:
                 raise ParameterError(f"hqp.{name}", "must be >= 0 or None")
 
@@ -1275,6 +1328,10 @@ class HierarchicalPlanner(KinematicPlanner):
         self._q_upper = np.array([j.upper for j in joints])
         th = model.thrusters
         half = 0.5 * (th.upper - th.lower)
+        self._half = half
+        self._holding_rows = np.r_[
+            np.ones(th.n_thrusters), np.full(th.n_joints, s.holding_joint_weight)
+        ]
         self._b_scaled = np.ascontiguousarray(th.B_pinv / half[:, None])  # B^+ over F_s
         mid = 0.5 * (th.upper + th.lower) / half
         self._f_upper = mid + (1.0 - s.actuator_margin)
@@ -1287,6 +1344,8 @@ class HierarchicalPlanner(KinematicPlanner):
         self._stacked = np.ascontiguousarray(np.concatenate((self._r_q, self._r_k)))
         self._row_scale = np.ones(2 * self.index.shape[0])
         self.level_names = self._level_names()
+        hits = np.flatnonzero(self.index == 4)
+        self._pitch = int(hits[0]) if hits.size else -1  # the pitch rate among the variables
         inputs = [f"T{i + 1}" for i in range(th.n_thrusters)] + [
             f"tau_m{i + 1}" for i in range(th.n_joints)
         ]
@@ -1310,7 +1369,8 @@ class HierarchicalPlanner(KinematicPlanner):
             names.append("coordination")
         extras = sorted(
             [(lvl, name) for lvl, name in ((s.effort_level, "effort"),
-                                           (s.gradient_level, "effort_gradient"))
+                                           (s.gradient_level, "effort_gradient"),
+                                           (s.holding_level, "holding"))
              if lvl is not None],
             key=lambda x: x[0],
         )  # fmt: skip
@@ -1368,6 +1428,18 @@ class HierarchicalPlanner(KinematicPlanner):
             idx, s.v_max, xi[6:], self._q_lower, self._q_upper, s.joint_margin, s.joint_gain,
             self.dt, M, bias, zp, dh, self._b_scaled, self._f_lower, self._f_upper,
         )  # fmt: skip
+        holding = None
+        if s.holding_level is not None:
+            holding = self._holding_task(xi, dh)
+            if s.actuator:  # the holding force moves with the configuration over the step
+                d = (self.dt / self._half)[:, None] * holding[0]
+                m_rows = E.shape[0]
+                G[:m_rows] += d
+                G[m_rows:] -= d
+        if s.pitch_limit is not None and self._pitch >= 0:  # θ̇ ≈ q (pitch rate) at small roll
+            k, lim = self._pitch, s.pitch_limit
+            ub[k] = min(ub[k], s.joint_gain * (lim - xi[4]) / self.dt)
+            lb[k] = max(lb[k], -s.joint_gain * (xi[4] + lim) / self.dt)
         if not s.actuator:
             G, h = self._no_rows, self._no_rhs
         damping = self.self_motion is not None
@@ -1400,6 +1472,20 @@ class HierarchicalPlanner(KinematicPlanner):
             levels["effort_gradient"] = Level(
                 "effort_gradient", np.eye(idx.shape[0]), self._effort_gradient_target(xi, dh)
             )
+        if holding is not None:
+            a_h, b_h = holding
+            w = self._holding_rows[:, None]
+            a_h, b_h = w * a_h, w[:, 0] * b_h
+            s1 = np.linalg.norm(a_h, 2)
+            if self.secondary is not None and s.holding_anchor > 0.0:
+                # the heading and the arm's swing (ψ, q1 rows of (39)) held to their targets
+                rows = list(_LATERAL_ROWS)
+                a_h = np.concatenate((a_h, s.holding_anchor * s1 * j_s[rows]))
+                b_h = np.concatenate((b_h, s.holding_anchor * s1 * v_s[rows]))
+            if s.holding_damping > 0.0:
+                a_h = np.concatenate((a_h, s.holding_damping * s1 * np.eye(idx.shape[0])))
+                b_h = np.concatenate((b_h, np.zeros(idx.shape[0])))
+            levels["holding"] = Level("holding", a_h, b_h)
         # ‖ζ‖²_Q (+ α‖ζ‖²_{K½QK½}) (+ w_e ‖F/F_s‖²)
         a = self._damped(sqrt_alpha) if damping and s.secondary == "task" else self._r_q
         b = np.zeros(a.shape[0])
@@ -1419,6 +1505,43 @@ class HierarchicalPlanner(KinematicPlanner):
         dh = self._zero if delta_hat is None else delta_hat
         f = self._b_scaled @ (self._restoring.bias_forces(xi, self._zero) - dh)
         return float(f @ f)
+
+    def payload_force(self, xi: np.ndarray, delta_hat: np.ndarray) -> np.ndarray:
+        """f_E (3,) [N], NED: the end-effector force that explains δ̂'s joint rows.
+
+        A payload is a force at the end-effector, constant in NED; on the
+        joints it acts only through ``J_{p,q}ᵀ f_E`` (J_{p,q} the position rows
+        and joint columns of J), so ``f_E = (J_{p,q}ᵀ)^+ δ̂_q``.
+        """
+        j_pq = self.model.jacobian(xi)[:3, 6:]
+        return np.linalg.pinv(j_pq.T, rcond=self.settings.rcond) @ delta_hat[6:]
+
+    def holding_force(
+        self, xi: np.ndarray, f_E: np.ndarray, rest: np.ndarray | None = None
+    ) -> np.ndarray:
+        """B⁺ (g*(ξ) − J_pᵀ(ξ) f_E − rest) (5+n,) [N, N·m]: the actuator force that holds ξ.
+
+        ``f_E`` the end-effector force (:meth:`payload_force`), ``rest`` (6+n,)
+        the part of δ̂ that does not move with the configuration (default 0).
+        """
+        tau = self._restoring.bias_forces(xi, self._zero)
+        tau = tau - self.model.jacobian(xi)[:3].T @ f_E
+        if rest is not None:
+            tau = tau - rest
+        return self.model.thrusters.B_pinv @ tau
+
+    def _holding_task(self, xi: np.ndarray, delta_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``A ζ = −F_h(ξ)/T_h`` with ``A = ∂F_h/∂ξ J_ξ`` on the variables (Gauss–Newton)."""
+        f_E = self.payload_force(xi, delta_hat)
+        rest = delta_hat - self.model.jacobian(xi)[:3].T @ f_E
+        f0 = self.holding_force(xi, f_E, rest)
+        d = np.empty((f0.shape[0], xi.shape[0]))
+        for j in range(xi.shape[0]):
+            x = xi.copy()
+            x[j] += _GRADIENT_STEP
+            d[:, j] = (self.holding_force(x, f_E, rest) - f0) / _GRADIENT_STEP
+        a = (d @ state_transform_inverse(xi))[:, self.index]  # Ḟ_h = ∂F_h/∂ξ J_ξ⁻¹ ζ
+        return a, -f0 / self.settings.holding_time
 
     def _effort_gradient_target(self, xi: np.ndarray, delta_hat: np.ndarray) -> np.ndarray:
         """``−k_g J_ξ^{-T} ∇_ξ c`` on the variables: steepest descent of c(ξ) in ζ."""

@@ -1,0 +1,147 @@
+"""How much energy the holding configuration can save on the line, and what it costs in tracking.
+
+``python analysis/holding_optimum.py [--out docs/data/holding_optimum.json]``.
+
+1. The static optimum: the configuration ξ* that minimizes the weighted
+   holding force ``‖W_h B⁺(g*(ξ) − J_p(ξ)ᵀ f_E)‖²`` of the payload f_E (the
+   scenario's net weight at the end-effector, known here) with the
+   end-effector at its initial pose, the joints 5° inside their limits, the
+   holding joint torques within ±2.5 N·m and |θ| ≤ a pitch limit (SLSQP from
+   ten starts). This is the best any holding task can aim for.
+2. proposed_c2 *started* at ξ* (plant and plan; the end-effector path is the
+   same, since ξ* has the initial end-effector pose), against proposed_c2 from
+   the shipped initial state — an upper bound on the saving without any
+   transition cost — with the shipped EKF and with its ``model_error`` at 0.3
+   and 3 (the estimator's process noise sets how much sensor noise reaches the
+   command, which is most of the energy at a given tracking); and, with the
+   shipped model_error, with the exact state (no estimator) and with the
+   disturbance-augmented EKF.
+
+Prints one line per run and writes every row (docs/results.md, "Energy").
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+from scipy.optimize import minimize
+
+from uvms_opt.model.parameters import load_parameters
+from uvms_opt.model.rotations import rotation_log
+from uvms_opt.model.uvms import UVMSModel
+from uvms_opt.sim import load, metrics, simulate
+
+VARIANTS = {  # label: (scenario changes, estimator)
+    **{f"model_error {me}": ({"estimator": {"model_error": me}}, "ekf") for me in (0.3, 1.0, 3.0)},
+    "exact state": ({}, "exact"),
+    "augmented EKF": ({"estimator": {"augment": True}}, "ekf"),
+}
+PITCH_LIMITS_DEG = (0.0, 3.0, 6.0, 10.0)
+JOINT_WEIGHTS = (1.0, 5.0, 20.0)
+TORQUE_LIMIT = 2.5  # [N·m] on the holding joint torques
+JOINT_MARGIN = np.radians(5.0)
+
+
+def static_optimum(model: UVMSModel, f_E: np.ndarray, pitch_limit: float, w_joint: float):
+    """ξ* and its holding force (module docstring, step 1)."""
+    nominal = model.with_options(damping=False, lift=False)
+    th = model.thrusters
+    xi0, _ = model.initial_state()
+    pose0 = model.forward_kinematics(xi0)
+    zero = np.zeros(model.n_dof)
+    w = np.r_[np.ones(th.n_thrusters), np.full(th.n_joints, w_joint)]
+
+    def hold(x):
+        return th.B_pinv @ (nominal.bias_forces(x, zero) - model.jacobian(x)[:3].T @ f_E)
+
+    def pose_error(x):
+        p = model.forward_kinematics(x)
+        return np.r_[p[:3, 3] - pose0[:3, 3], rotation_log(pose0[:3, :3].T @ p[:3, :3])]
+
+    joints = model.params.manipulator.joints
+    bounds = [(None, None)] * 3 + [(0.0, 0.0), (-pitch_limit, pitch_limit), (None, None)]
+    bounds += [(j.lower + JOINT_MARGIN, j.upper - JOINT_MARGIN) for j in joints]
+    constraints = [
+        {"type": "eq", "fun": pose_error},
+        {"type": "ineq", "fun": lambda x: TORQUE_LIMIT - np.abs(hold(x)[th.n_thrusters :])},
+    ]
+    best = None
+    starts = [xi0] + [xi0 + np.r_[np.zeros(7), d2, d3] for d2 in (-1, -0.5, 0.5)
+                      for d3 in (-1, 0.5, 1)]  # fmt: skip
+    for x0 in starts:
+        r = minimize(lambda x: float(((w * hold(x)) ** 2).sum()), x0, bounds=bounds,
+                     constraints=constraints, method="SLSQP", options={"maxiter": 500})  # fmt: skip
+        ok = np.abs(pose_error(r.x)).max() < 1e-7
+        ok = ok and np.abs(hold(r.x)[th.n_thrusters :]).max() <= TORQUE_LIMIT + 1e-6
+        if ok and (best is None or r.fun < best.fun):
+            best = r
+    if best is None:
+        return None, None
+    return best.x, hold(best.x)
+
+
+def run_c2(changes: dict, xi_start: np.ndarray | None, estimator: str = "ekf") -> dict:
+    """proposed_c2 on the line, from ``xi_start`` (None: the shipped initial state)."""
+    scenario = load("line", changes)
+    if xi_start is None:
+        r = simulate(scenario, "c2", "proposed", estimator=estimator)
+    else:
+        start = (xi_start.copy(), np.zeros(xi_start.shape[0]))
+        with mock.patch.object(UVMSModel, "initial_state", lambda self: start):
+            r = simulate(scenario, "c2", "proposed", estimator=estimator)
+    m = metrics(r)
+    return {k: m[k] for k in ("iae_pos", "iae_ori", "energy", "time_at_bound")} | {
+        "status": r.status
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    args = parser.parse_args()
+    model = UVMSModel(load_parameters())
+    f_E = np.array([0.0, 0.0, load("line").plant.payload_net_weight])
+    rows = []
+    base = {v: run_c2(ch, None, est) for v, (ch, est) in VARIANTS.items()}
+    for v, m in base.items():
+        rows.append({"start": "shipped", "variant": v, **m})
+        print(f"shipped start, {v}: IAE_pos {m['iae_pos']:.3f} energy {m['energy']:.0f}",
+              flush=True)  # fmt: skip
+    n = len(PITCH_LIMITS_DEG) * len(JOINT_WEIGHTS)
+    i = 0
+    for pitch in PITCH_LIMITS_DEG:
+        for wj in JOINT_WEIGHTS:
+            i += 1
+            x, f = static_optimum(model, f_E, np.radians(pitch), wj)
+            if x is None:
+                print(f"[{i}/{n}] pitch ≤ {pitch}°, w_joint {wj}: no optimum found", flush=True)
+                continue
+            opt = {"pitch_limit_deg": pitch, "joint_weight": wj, "xi": x.tolist(),
+                   "holding_force": f.tolist(), "holding_sq": float(f @ f)}  # fmt: skip
+            for v, (ch, est) in VARIANTS.items():
+                m = run_c2(ch, x, est)
+                saving = 100.0 * (1.0 - m["energy"] / base[v]["energy"])
+                rows.append({"start": "optimum", "variant": v, **opt, **m,
+                             "saving_pct": saving})  # fmt: skip
+                print(
+                    f"[{i}/{n}] pitch ≤ {pitch:4.1f}°, w_joint {wj:4.1f}: ‖F_h‖² {f @ f:6.1f} "
+                    f"(θ {np.degrees(x[4]):5.1f}°, q2 {np.degrees(x[7]):6.1f}°, "
+                    f"q3 {np.degrees(x[8]):6.1f}°, Δx {x[0]:.3f} m) {v}: "
+                    f"IAE_pos {m['iae_pos']:.3f} energy {m['energy']:.0f} ({saving:5.1f} % less "
+                    f"than the shipped start)",
+                    flush=True,
+                )
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = args.out.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"command": f"python analysis/holding_optimum.py --out "
+                                              f"{args.out}", "rows": rows}, indent=1))  # fmt: skip
+        tmp.replace(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
