@@ -15,7 +15,7 @@
    and 3 (the estimator's process noise sets how much sensor noise reaches the
    command, which is most of the energy at a given tracking); and, with the
    shipped model_error, with the exact state (no estimator) and with the
-   disturbance-augmented EKF.
+   disturbance-augmented EKF (also with a slower disturbance random walk).
 
 Prints one line per run and writes every row (docs/results.md, "Energy").
 """
@@ -38,6 +38,10 @@ VARIANTS = {  # label: (scenario changes, estimator)
     **{f"model_error {me}": ({"estimator": {"model_error": me}}, "ekf") for me in (0.3, 1.0, 3.0)},
     "exact state": ({}, "exact"),
     "augmented EKF": ({"estimator": {"augment": True}}, "ekf"),
+    "augmented EKF, model_error 0.1, disturbance_time 60 s": (
+        {"estimator": {"augment": True, "model_error": 0.1, "disturbance_time": 60.0}},
+        "ekf",
+    ),
 }
 PITCH_LIMITS_DEG = (0.0, 3.0, 6.0, 10.0)
 JOINT_WEIGHTS = (1.0, 5.0, 20.0)
@@ -93,9 +97,8 @@ def run_c2(changes: dict, xi_start: np.ndarray | None, estimator: str = "ekf") -
         with mock.patch.object(UVMSModel, "initial_state", lambda self: start):
             r = simulate(scenario, "c2", "proposed", estimator=estimator)
     m = metrics(r)
-    return {k: m[k] for k in ("iae_pos", "iae_ori", "energy", "time_at_bound")} | {
-        "status": r.status
-    }
+    keys = ("iae_pos", "iae_ori", "energy", "time_at_bound", "max_thrust_demand")
+    return {k: m[k] for k in keys} | {"status": r.status}
 
 
 def main() -> int:
