@@ -8,7 +8,7 @@ every level's QP built and solved, the typed result, RK4 of ξ_d — on the stat
 of the plan, ζ_prev the previous planned velocity. The parts are timed on the
 very problems the planner builds. Each row is the median of three repeats
 (medians of single calls); the closed-form c1 step is timed alongside as the
-machine's yardstick (docs/model.md §8: 44–46 µs on a quiet machine).
+machine's yardstick (docs/model.md §8: 32–34 µs on a quiet machine).
 """
 
 import argparse

@@ -173,3 +173,21 @@ def test_static_roll_plan_is_selectable_and_keeps_the_end_effector(
     assert plan.ok
     assert np.degrees(plan.xi[-1, 3]) == pytest.approx(-1.11, abs=0.02)
     assert plan.error_position.max() < 1e-3
+
+
+@pytest.mark.parametrize("scenario", ["line", "circle"])
+def test_compiled_task_targets_equal_feedforward_minus_gain_error(model, rng, scenario):
+    """The compiled targets (the planners' hot path) are v = feedforward − K e, angles
+    wrapped, at both the instantaneous and the secant feedforward."""
+    from uvms_opt.planning.tasks import Task
+
+    planner, _ = plan(model, scenario, variant="c1")
+    for task in (planner.primary, planner.secondary):
+        for _ in range(10):
+            xi = model.initial_state()[0] + rng.normal(0.0, 2.0, 9)  # wraps the angles
+            conf = Configuration.of(model, xi)
+            for t in (0.0, 3.3, 17.2, 60.0):
+                for dt in (0.0, 0.02):
+                    generic = Task.compute_target(task, conf, t, dt)
+                    np.testing.assert_allclose(task.compute_target(conf, t, dt), generic,
+                                               rtol=0.0, atol=1e-12)  # fmt: skip

@@ -1584,10 +1584,13 @@ class HierarchicalPlanner(KinematicPlanner):
         hold = self._hold
         if hold is None:
             return ()
+        above, below = hold > self._f_upper, hold < self._f_lower
+        if not (above.any() or below.any()):
+            return ()
         m = hold.shape[0]
         up, low = self._row_labels[:m], self._row_labels[m : 2 * m]
-        return tuple(f"{up[i]} (holding)" for i in np.flatnonzero(hold > self._f_upper)) + tuple(
-            f"{low[i]} (holding)" for i in np.flatnonzero(hold < self._f_lower)
+        return tuple(f"{up[i]} (holding)" for i in np.flatnonzero(above)) + tuple(
+            f"{low[i]} (holding)" for i in np.flatnonzero(below)
         )
 
     def velocity(

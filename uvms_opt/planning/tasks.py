@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 from ..exceptions import DimensionError
 from ..model.kinematics import task_jacobian
@@ -143,6 +144,34 @@ class EndEffectorTask(Task):
         ff[:3] = (_reference(self.trajectory, t + dt).position - ref.position) / dt
         return ff
 
+    def compute_target(self, conf: Configuration, t: float, dt: float = 0.0) -> np.ndarray:
+        """``compute_feedforward(t, dt) − K e`` in one compiled call (the planners' hot path)."""
+        ref = _reference(self.trajectory, t)
+        nxt = _reference(self.trajectory, t + dt).position if dt > 0.0 else ref.position
+        return _ee_target(conf.position, conf.rotation, ref.position, ref.rotation,
+                          ref.velocity, nxt, self.gain, dt)  # fmt: skip
+
+
+@njit(cache=True)
+def _ee_target(
+    p: np.ndarray,
+    rot: np.ndarray,
+    p_d: np.ndarray,
+    rot_d: np.ndarray,
+    v_d: np.ndarray,
+    p_next: np.ndarray,
+    gain: np.ndarray,
+    dt: float,
+) -> np.ndarray:
+    """[ṗ_Ed or the secant (p_next − p_d)/dt; ω_Ed] − K [p − p_d; 2 vec q(R R_dᵀ)] (6,)."""
+    e_rot = attitude_error(rot, rot_d)
+    out = np.empty(6)
+    for i in range(3):
+        ff = (p_next[i] - p_d[i]) / dt if dt > 0.0 else v_d[i]
+        out[i] = ff - gain[i] * (p[i] - p_d[i])
+        out[3 + i] = v_d[3 + i] - gain[3 + i] * e_rot[i]
+    return out
+
 
 def coordination_matrix(alpha1: float, alpha2: float, alpha3: float, alpha4: float) -> np.ndarray:
     """The (5, 3) matrix of (39): η̇_sd = A ṗ_Ed for η_s = [φ, θ, ψ, q1, q2].
@@ -208,6 +237,13 @@ class CoordinationTask(Task):
     def compute_jacobian(self, conf: Configuration) -> np.ndarray:  # noqa: D102
         return task_jacobian(conf.xi, 2)
 
+    def compute_target(self, conf: Configuration, t: float, dt: float = 0.0) -> np.ndarray:
+        """``compute_feedforward(t, dt) − K e_s`` in one compiled call (the planners' hot path)."""
+        ref = _reference(self.trajectory, t)
+        nxt = _reference(self.trajectory, t + dt).position if dt > 0.0 else ref.position
+        return _coordination_target(conf.xi, self.eta_s0, self.matrix, self._p0, ref.position,
+                                    ref.velocity, nxt, self.gain, dt)  # fmt: skip
+
     def compute_feedforward(self, t: float, dt: float) -> np.ndarray:  # noqa: D102
         if dt <= 0.0:
             return self.matrix @ _reference(self.trajectory, t).velocity[:3]
@@ -219,6 +255,33 @@ class CoordinationTask(Task):
             )
             / dt
         )
+
+
+@njit(cache=True)
+def _coordination_target(
+    xi: np.ndarray,
+    eta_s0: np.ndarray,
+    matrix: np.ndarray,
+    p0: np.ndarray,
+    p_d: np.ndarray,
+    v_d: np.ndarray,
+    p_next: np.ndarray,
+    gain: np.ndarray,
+    dt: float,
+) -> np.ndarray:
+    """A ṗ_Ed (or A times the secant) − K_s wrap(η_s − η_s0 − A(p_d − p0)) (5,)."""
+    out = np.empty(5)
+    for r in range(5):
+        ff = 0.0
+        shift = 0.0
+        for c in range(3):
+            rate = (p_next[c] - p_d[c]) / dt if dt > 0.0 else v_d[c]
+            ff += matrix[r, c] * rate
+            shift += matrix[r, c] * (p_d[c] - p0[c])
+        eta = xi[3 + r]  # η_s = [φ, θ, ψ, q1, q2] = ξ[3:8]
+        e = np.mod(eta - eta_s0[r] - shift + np.pi, 2.0 * np.pi) - np.pi
+        out[r] = ff - gain[r] * e
+    return out
 
 
 class SelfMotionTask:
