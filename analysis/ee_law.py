@@ -11,25 +11,16 @@ per run and writes the metrics (docs/model.md §9).
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from uvms_opt.sim import load, metrics, simulate
+from uvms_opt.io import atomic_write_json
+from uvms_opt.sim import IDEAL_PLANT, load, metrics, simulate
 from uvms_opt.validation import merge_tables
 
-IDEAL = {
-    "plant": {
-        "uncertainty": 0.0, "current": "none", "payload_mass": 0.0,
-        "payload_net_weight": 0.0, "time_constant": 0.0, "efficiency": 1.0,
-    },
-    "sensors": {
-        "position_mean": 0.0, "position_sigma": 0.0, "attitude_mean_deg": 0.0,
-        "attitude_sigma_deg": 0.0, "joint_mean_deg": 0.0, "joint_sigma_deg": 0.0,
-    },
-}  # fmt: skip
+IDEAL = IDEAL_PLANT  # no uncertainty, current, payload, lag; exact measurements
 WITHOUT = {  # the full plant with one effect off
     "noise": {"sensors": IDEAL["sensors"]},
     "payload": {"plant": {"payload_mass": 0.0, "payload_net_weight": 0.0}},
@@ -74,10 +65,8 @@ def main() -> int:
             )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = args.out.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"command": "python analysis/ee_law.py --out " + str(args.out),
-                                   "runs": rows}, indent=1))  # fmt: skip
-        tmp.replace(args.out)
+        atomic_write_json(args.out, {"command": f"python analysis/ee_law.py --out {args.out}",
+                                     "runs": rows})  # fmt: skip
     return 0
 
 

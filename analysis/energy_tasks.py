@@ -9,10 +9,10 @@ asks for the saving "at no worse IAE_pos".
 
 import argparse
 import json
-import os
 import sys
 from typing import Any
 
+from uvms_opt.io import atomic_write_json
 from uvms_opt.sim import load, metrics, simulate
 
 SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
@@ -56,10 +56,7 @@ def main() -> int:
         rows.append(row)
         print(json.dumps(row), flush=True)
     if args.out:
-        tmp = f"{args.out}.tmp"
-        with open(tmp, "w") as f:
-            json.dump(rows, f, indent=2)
-        os.replace(tmp, args.out)
+        atomic_write_json(args.out, rows)
     return 0
 
 

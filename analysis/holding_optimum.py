@@ -21,7 +21,6 @@ Prints one line per run and writes every row (docs/results.md, "Energy").
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from unittest import mock
@@ -29,6 +28,7 @@ from unittest import mock
 import numpy as np
 from scipy.optimize import minimize
 
+from uvms_opt.io import atomic_write_json
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.model.rotations import rotation_log
 from uvms_opt.model.uvms import UVMSModel
@@ -139,10 +139,8 @@ def main() -> int:
                 )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = args.out.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"command": f"python analysis/holding_optimum.py --out "
-                                              f"{args.out}", "rows": rows}, indent=1))  # fmt: skip
-        tmp.replace(args.out)
+        command = f"python analysis/holding_optimum.py --out {args.out}"
+        atomic_write_json(args.out, {"command": command, "rows": rows})
     return 0
 
 

@@ -13,31 +13,14 @@ from scipy.optimize import brentq
 from uvms_opt.exceptions import ParameterError
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.model.uvms import UVMSModel
-from uvms_opt.sim import load, metrics, plant_parameters, simulate
+from uvms_opt.sim import IDEAL_PLANT, load, metrics, plant_parameters, simulate
 from uvms_opt.sim.result import SimulationResult, allocate_result
 from uvms_opt.sim.storage import read_parquet, run_record, save_run
 from uvms_opt.validation import merge_tables
 
 SHORT = {"duration": 5.0}
 N_SHORT = 251  # 5 s at 20 ms, both ends included
-IDEAL = {
-    "plant": {
-        "uncertainty": 0.0,
-        "current": "none",
-        "payload_mass": 0.0,
-        "payload_net_weight": 0.0,
-        "time_constant": 0.0,
-        "efficiency": 1.0,
-    },
-    "sensors": {
-        "position_mean": 0.0,
-        "position_sigma": 0.0,
-        "attitude_mean_deg": 0.0,
-        "attitude_sigma_deg": 0.0,
-        "joint_mean_deg": 0.0,
-        "joint_sigma_deg": 0.0,
-    },
-}
+IDEAL = IDEAL_PLANT
 # Absurd gains with the bounds lifted: k2·Δt = 20 makes the sampled loop unstable.
 DIVERGING = {
     "duration": 5.0,

@@ -4,11 +4,12 @@ from .harness import ALLOCATORS, ESTIMATORS, PLANNERS, method_name, simulate
 from .metrics import METRIC_UNITS, metrics
 from .plant import Plant, actuation_parameters, plant_parameters
 from .result import SimulationResult
-from .scenario import PlantConfig, Scenario, SensorConfig, load
+from .scenario import IDEAL_PLANT, PlantConfig, Scenario, SensorConfig, load
 
 __all__ = [
     "ALLOCATORS",
     "ESTIMATORS",
+    "IDEAL_PLANT",
     "METRIC_UNITS",
     "PLANNERS",
     "Plant",

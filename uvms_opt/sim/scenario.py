@@ -39,7 +39,20 @@ from ..planning.config import PlannerConfig, load_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..validation import choice, merge_tables, number, table
 
-__all__ = ["PlantConfig", "Scenario", "SensorConfig", "load"]
+__all__ = ["IDEAL_PLANT", "PlantConfig", "Scenario", "SensorConfig", "load"]
+
+IDEAL_PLANT: dict[str, dict[str, Any]] = {
+    "plant": {
+        "uncertainty": 0.0, "current": "none", "payload_mass": 0.0,
+        "payload_net_weight": 0.0, "time_constant": 0.0, "efficiency": 1.0,
+    },
+    "sensors": {
+        "position_mean": 0.0, "position_sigma": 0.0, "attitude_mean_deg": 0.0,
+        "attitude_sigma_deg": 0.0, "joint_mean_deg": 0.0, "joint_sigma_deg": 0.0,
+    },
+}  # fmt: skip
+"""``changes`` for :func:`load` that make the plant the nominal model: no parameter
+uncertainty, current, payload, thruster lag or loss, and exact measurements."""
 
 _CURRENTS = ("paper", "none")
 
