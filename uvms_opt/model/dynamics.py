@@ -16,6 +16,13 @@ mass ``I_a[b]`` at its frame origin (SPEC §5):
 ``restoring`` rows are point forces ``(body, f_down [N], x, y, z [m])``:
 weight (positive) or buoyancy (negative) acting along NED z at a point of the
 body. ``link_hydro`` rows are ``(length, diameter, C_d, C_x)`` of links 1..n.
+
+The kernels take the model's packed arrays as flat arguments, and so do the
+kernels of :mod:`.integration` and the EKF that call them, although one
+NamedTuple would be shorter to write: numba's dispatcher unboxes array
+arguments in C but a tuple of arrays through Python, which measured 5.2 → 9.4 µs
+per forward-dynamics call and 2.3 → 6.2 µs per mass matrix (tried,
+``python benchmarks/bench_model.py``).
 """
 
 from __future__ import annotations
