@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from uvms_opt.io import atomic_write_json
-from uvms_opt.sim import IDEAL_PLANT, load, metrics, simulate
+from uvms_opt.sim import ideal_plant, load, metrics, simulate
 from uvms_opt.validation import merge_tables
 
-IDEAL = IDEAL_PLANT  # no uncertainty, current, payload, lag; exact measurements
+IDEAL = ideal_plant()  # no uncertainty, current, payload, lag; exact measurements
 WITHOUT = {  # the full plant with one effect off
-    "noise": {"sensors": IDEAL["sensors"]},
+    "sensor noise and offsets": {"sensors": ideal_plant()["sensors"]},
     "payload": {"plant": {"payload_mass": 0.0, "payload_net_weight": 0.0}},
     "current": {"plant": {"current": "none"}},
     "uncertainty": {"plant": {"uncertainty": 0.0}},
@@ -52,7 +52,8 @@ def main() -> int:
         for law in ("term", "priority"):
             r = simulate(load(sc, merge_tables(changes, {"controller": {"ee_law": law}})),
                          estimator=est)  # fmt: skip
-            m = {k: metrics(r)[k] for k in KEYS}
+            all_metrics = metrics(r)
+            m = {k: all_metrics[k] for k in KEYS}
             m["max_abs_roll_deg"] = float(np.degrees(np.abs(r.xi[:, 3]).max()))
             rows.append({"case": label, "ee_law": law, "status": r.status, **m})
             print(

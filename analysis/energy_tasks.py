@@ -37,7 +37,7 @@ SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"holding_level": 1, "pitch_limit": 0.17, "holding_joint_weight": 5.0},
     ),
 )
-KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound")
+KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound", "max_thrust_demand")
 
 
 def main() -> int:

@@ -513,6 +513,36 @@ def test_holding_task_lowers_the_holding_force_on_the_path_within_the_pitch_limi
     assert holding_norm(x2) > 0.95 * start
 
 
+def test_pitch_limit_from_outside_only_forbids_moving_further_out(model):
+    """An estimate can start beyond the limit: the plan may not pitch further out, and it
+    is not asked to come back faster than it can (no contradictory bounds, no relaxation)."""
+    limit = 0.1
+    hqp = build_hqp_planner(model, config(), HQPSettings(pitch_limit=limit))
+    k = int(np.flatnonzero(hqp.index == 4)[0])
+    for theta in (0.12, 0.2, -0.2):
+        xi = model.initial_state()[0]
+        xi[4] = theta
+        stack = hqp.build_stack(Configuration.of(model, xi), 1.0)
+        lb, ub = stack.lb[k], stack.ub[k]
+        assert lb <= ub
+        assert (ub <= 0.0) if theta > 0 else (lb >= 0.0)
+        result = hqp.solve(Configuration.of(model, xi), 1.0)
+        assert result.status == "optimal", result.relaxed
+        assert np.sign(result.zeta[4]) != np.sign(theta) or result.zeta[4] == 0.0
+    inside = model.initial_state()[0]
+    inside[4] = 0.095  # inside, near the limit: the damper binds before the velocity bound
+    stack = hqp.build_stack(Configuration.of(model, inside), 1.0)
+    assert stack.ub[k] == pytest.approx(hqp.settings.joint_gain * 0.005 / hqp.dt)
+
+
+def test_holding_anchor_rows_are_the_heading_and_the_swing(model):
+    from uvms_opt.planning.hqp import _LATERAL_ROWS
+
+    xi = model.initial_state()[0]
+    j_s = model.task_jacobian(xi, 2)  # η_s = [φ, θ, ψ, q1, q2]
+    np.testing.assert_array_equal(j_s[list(_LATERAL_ROWS)], np.eye(9)[[5, 6]])  # r, q̇1
+
+
 # ----------------------------------------------------------------------------- settings
 def test_settings_and_metric_are_validated(model):
     with pytest.raises(uvms_opt.ParameterError, match=r"hqp\.mode"):
@@ -527,6 +557,14 @@ def test_settings_and_metric_are_validated(model):
                         ("holding_damping", -1.0), ("holding_joint_weight", 0.0)):  # fmt: skip
         with pytest.raises(uvms_opt.ParameterError, match=rf"hqp\.{name}"):
             HQPSettings(**{name: value})
+    for name, value in (("holding_level", 1.5), ("holding_level", True), ("effort_level", "1"),
+                        ("holding_anchor", "a"), ("pitch_limit", True)):  # fmt: skip
+        with pytest.raises(uvms_opt.ParameterError, match=rf"^hqp\.{name}: "):
+            HQPSettings(**{name: value})
+    from uvms_opt.planning.hqp import settings_from_table
+
+    with pytest.raises(uvms_opt.ParameterError, match=r"^planner\.hqp\.holding_time: "):
+        settings_from_table({"holding_time": 0.0})
     from uvms_opt.planning import paper_motion_distribution
 
     with pytest.raises(uvms_opt.ParameterError, match="symmetric"):

@@ -13,14 +13,13 @@ from scipy.optimize import brentq
 from uvms_opt.exceptions import ParameterError
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.model.uvms import UVMSModel
-from uvms_opt.sim import IDEAL_PLANT, load, metrics, plant_parameters, simulate
+from uvms_opt.sim import ideal_plant, load, metrics, plant_parameters, simulate
 from uvms_opt.sim.result import SimulationResult, allocate_result
 from uvms_opt.sim.storage import read_parquet, run_record, save_run
-from uvms_opt.validation import merge_tables
 
 SHORT = {"duration": 5.0}
 N_SHORT = 251  # 5 s at 20 ms, both ends included
-IDEAL = IDEAL_PLANT
+IDEAL = ideal_plant()
 # Absurd gains with the bounds lifted: k2·Δt = 20 makes the sampled loop unstable.
 DIVERGING = {
     "duration": 5.0,
@@ -161,11 +160,20 @@ def test_ideal_plant_tracks_within_1mm(scenario):
     dynamics (``controller.ee_law = "priority"``), proposed_c1 keeps the
     end-effector within 1 mm of its path although the plant rolls as the test
     above says (the law as printed leaves that roll's 10.9 mm; docs/model.md §9)."""
-    r = simulate(load(scenario, merge_tables(IDEAL, {"controller": {"ee_law": "priority"}})))
+    r = simulate(load(scenario, ideal_plant({"controller": {"ee_law": "priority"}})))
     assert r.ok and r.method == "proposed_c1"
     assert metrics(r)["max_ee_error_position"] < 1e-3
     assert np.abs(r.xi[:, 3]).max() > np.radians(0.5)  # the roll is there all the same
     assert np.abs(r.u[:, 3]).max() < 1e-6  # and the law asks nothing of it
+
+
+def test_priority_law_with_the_online_hqp_planner():
+    r = simulate(
+        load("line", ideal_plant({"duration": 5.0, "controller": {"ee_law": "priority"}})),
+        planner="hqp", allocator="qp",
+    )  # fmt: skip
+    assert r.ok and r.method == "proposed_hqp_qp"
+    assert metrics(r)["max_ee_error_position"] < 1e-3
 
 
 # --- divergence -----------------------------------------------------------------------

@@ -43,7 +43,9 @@ class ControllerConfig:
     Attributes
     ----------
     gains
-        k1, k2 (shared by the proposed law and the H∞ baseline), K_E.
+        k1, k2 (shared by the proposed law and the H∞ baseline), K_E and the
+        end-effector law (``ee_scaling``, ``ee_law``: the tracking law's only;
+        the H∞ law (42) has no end-effector term and ignores them).
     T
         IDC time constant [s].
     fuzzy

@@ -29,11 +29,13 @@ solved for the roll acceleration,
 
 .. math::
 
-    \dot p = −M_{φφ}^{-1}(M_{φa} \dot ζ_a + c_φ),\qquad
+    \dot ζ_φ = −M_{φφ}^{-1}(M_{φa} \dot ζ_a + c_φ),\qquad
     \ddot p_E = \bar J \dot ζ_a + b,\qquad
-    \bar J = J_{p,a} − J_{p,φ} M_{φφ}^{-1} M_{φa},
+    \bar J = J_{p,a} − J_{p,φ} M_{φφ}^{-1} M_{φa},\qquad
+    b = \dot J_p ζ − J_{p,φ} M_{φφ}^{-1} c_φ
 
-(a the eight actuated coordinates, :math:`c = n^* − \hat δ`), the actuated
+(a the eight actuated coordinates, φ the roll, ζ_φ its rate p,
+:math:`c = n^* − \hat δ`), the actuated
 accelerations are :math:`\dot ζ_a = a_0 + \bar J^{\#}(\ddot p_E^* − b − \bar J a_0)`
 with :math:`\bar J^{\#} = \bar M^{-1}\bar J^T(\bar J \bar M^{-1} \bar J^T)^{-1}`
 the inverse consistent with the reduced inertia :math:`\bar M` (the Schur
@@ -42,7 +44,7 @@ complement of :math:`M_{φφ}`), :math:`\ddot p_E^* = \ddot p_{Ed} − 2\sqrt{k_
 the orientation part of the end-effector term. The joint-space tracking then
 acts only where it does not move the end-effector position; :math:`\bar J`
 has rank 3 in every configuration (the vehicle translates), so the law has no
-singularity. The force is :math:`u = M^* [\dot ζ_a; \dot p] + c` (u_φ = 0).
+singularity. The force is :math:`u = M^* [\dot ζ_a; \dot ζ_φ] + c` (u_φ = 0).
 On the ideal plant it holds the end-effector within 0.2 mm; on the full plant
 (payload, current, model error, noise, lag together) the arm and the passive
 roll it now steers fall into a growing oscillation (roll up to 15–30°), so the

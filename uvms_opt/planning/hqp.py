@@ -15,7 +15,8 @@ as ``A_k = L_k J_k``, ``b_k = L_k v_k``):
 * ``end_effector`` — ``J ζ = ẋ_Ed − K_f e_E`` (the primary task);
 * ``coordination`` — ``J_s ζ = η̇_sd − K_s e_s`` ((39)); or, in the
   closed-form-equivalent form, ``ζ = J_s^+ v_s`` in the metric Q (below);
-* ``effort`` and ``effort_gradient`` (optional, off by default) — see *Energy*;
+* ``effort``, ``effort_gradient`` and ``holding`` (optional, off by default) —
+  see *Energy*;
 * ``regularization`` — ``‖ζ‖²_Q + ‖ζ‖²_{D^{1/2} Q D^{1/2}}`` with Q the SPD
   motion-distribution metric and ``D = α(t) K_ζ`` the self-motion damping of c1.
 
@@ -28,7 +29,9 @@ Every level keeps the **hard constraints** (all linear in ζ):
 * actuator feasibility: the generalized force of the step,
   ``τ(ζ) = M*(ζ − ζ_prev)/Δt + n*(ξ, ζ_prev) − δ̂``, mapped by B^+ within
   ``±(1 − μ_a)`` of the bounds (``δ̂`` the controller's disturbance estimate,
-  zero offline). B^+ drops τ's roll component (not realizable).
+  zero offline). B^+ drops τ's roll component (not realizable);
+* optionally (``pitch_limit``) ``|θ| ≤ θ_max`` in the same damper form on the
+  pitch rate; from outside the limit only moving further out is forbidden.
 
 If the hard constraints admit no ζ, they are relaxed by the smallest slacks
 first — ``min ‖s‖²`` s.t. ``Cζ ≤ d + s`` — and the tasks are solved on the
@@ -297,6 +300,14 @@ class HQPSettings:
         if v.ndim != 1 or not np.all(v > 0.0):
             raise ParameterError("hqp.v_max", "expected a vector of positive bounds")
         object.__setattr__(self, "v_max", v)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if (
+                f.type in ("float", "float | None")
+                and value is not None
+                and (isinstance(value, bool) or not isinstance(value, (int, float)))
+            ):
+                raise ParameterError(f"hqp.{f.name}", f"expected a number, got {value!r}")
         checks = (
             ("joint_margin", self.joint_margin >= 0.0, ">= 0"),
             ("joint_gain", 0.0 < self.joint_gain <= 1.0, "in (0, 1]"),
@@ -323,8 +334,12 @@ class HQPSettings:
         for name, level in (("effort_level", self.effort_level),
                             ("gradient_level", self.gradient_level),
                             ("holding_level", self.holding_level)):  # fmt: skip
-            if level is not None and level < 0:
-                raise ParameterError(f"hqp.{name}", "must be >= 0 or None")
+            if level is not None and (
+                not isinstance(level, int) or isinstance(level, bool) or level < 0
+            ):
+                raise ParameterError(
+                    f"hqp.{name}", f"must be an integer >= 0 or None, got {level!r}"
+                )
 
     def replace(self, **changes: Any) -> HQPSettings:
         """A copy with ``changes``."""
@@ -346,7 +361,9 @@ def settings_from_table(d: Mapping[str, Any]) -> HQPSettings:
     try:
         return HQPSettings(**dict(d))
     except (TypeError, ValueError) as exc:
-        if isinstance(exc, ParameterError):
+        if isinstance(exc, ParameterError):  # named as the scenario file names it
+            if exc.field.startswith("hqp."):
+                raise ParameterError(f"planner.{exc.field}", exc.message) from None
             raise
         raise ParameterError("planner.hqp", str(exc)) from None
 
@@ -1438,8 +1455,9 @@ class HierarchicalPlanner(KinematicPlanner):
                 G[m_rows:] -= d
         if s.pitch_limit is not None and self._pitch >= 0:  # θ̇ ≈ q (pitch rate) at small roll
             k, lim = self._pitch, s.pitch_limit
-            ub[k] = min(ub[k], s.joint_gain * (lim - xi[4]) / self.dt)
-            lb[k] = max(lb[k], -s.joint_gain * (xi[4] + lim) / self.dt)
+            # outside the limit (an estimate can be) only moving further out is forbidden
+            ub[k] = min(ub[k], max(s.joint_gain * (lim - xi[4]) / self.dt, 0.0))
+            lb[k] = max(lb[k], min(-s.joint_gain * (xi[4] + lim) / self.dt, 0.0))
         if not s.actuator:
             G, h = self._no_rows, self._no_rhs
         damping = self.self_motion is not None
@@ -1531,7 +1549,11 @@ class HierarchicalPlanner(KinematicPlanner):
         return self.model.thrusters.B_pinv @ tau
 
     def _holding_task(self, xi: np.ndarray, delta_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``A ζ = −F_h(ξ)/T_h`` with ``A = ∂F_h/∂ξ J_ξ`` on the variables (Gauss–Newton)."""
+        """``A ζ = −F_h(ξ)/T_h`` with ``A = ∂F_h/∂ξ J_ξ⁻¹`` on the variables (Gauss–Newton).
+
+        Returns the unweighted rows (A (5+n, n_var), b (5+n,)); the level adds
+        the weights, the damping and the anchor (:meth:`build_stack`).
+        """
         f_E = self.payload_force(xi, delta_hat)
         rest = delta_hat - self.model.jacobian(xi)[:3].T @ f_E
         f0 = self.holding_force(xi, f_E, rest)

@@ -145,7 +145,11 @@ class EndEffectorTask(Task):
         return ff
 
     def compute_target(self, conf: Configuration, t: float, dt: float = 0.0) -> np.ndarray:
-        """``compute_feedforward(t, dt) − K e`` in one compiled call (the planners' hot path)."""
+        """``compute_feedforward(t, dt) − K e`` in one compiled call (the planners' hot path).
+
+        It does not call :meth:`compute_error` or :meth:`compute_feedforward`: a
+        subclass that changes either must override this too.
+        """
         ref = _reference(self.trajectory, t)
         nxt = _reference(self.trajectory, t + dt).position if dt > 0.0 else ref.position
         return _ee_target(conf.position, conf.rotation, ref.position, ref.rotation,
@@ -238,7 +242,11 @@ class CoordinationTask(Task):
         return task_jacobian(conf.xi, 2)
 
     def compute_target(self, conf: Configuration, t: float, dt: float = 0.0) -> np.ndarray:
-        """``compute_feedforward(t, dt) − K e_s`` in one compiled call (the planners' hot path)."""
+        """``compute_feedforward(t, dt) − K e_s`` in one compiled call (the planners' hot path).
+
+        It does not call :meth:`compute_error` or :meth:`compute_feedforward`: a
+        subclass that changes either must override this too.
+        """
         ref = _reference(self.trajectory, t)
         nxt = _reference(self.trajectory, t + dt).position if dt > 0.0 else ref.position
         return _coordination_target(conf.xi, self.eta_s0, self.matrix, self._p0, ref.position,

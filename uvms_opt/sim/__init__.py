@@ -4,12 +4,11 @@ from .harness import ALLOCATORS, ESTIMATORS, PLANNERS, method_name, simulate
 from .metrics import METRIC_UNITS, metrics
 from .plant import Plant, actuation_parameters, plant_parameters
 from .result import SimulationResult
-from .scenario import IDEAL_PLANT, PlantConfig, Scenario, SensorConfig, load
+from .scenario import PlantConfig, Scenario, SensorConfig, ideal_plant, load
 
 __all__ = [
     "ALLOCATORS",
     "ESTIMATORS",
-    "IDEAL_PLANT",
     "METRIC_UNITS",
     "PLANNERS",
     "Plant",
@@ -18,6 +17,7 @@ __all__ = [
     "SensorConfig",
     "SimulationResult",
     "actuation_parameters",
+    "ideal_plant",
     "load",
     "method_name",
     "metrics",

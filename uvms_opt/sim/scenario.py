@@ -22,6 +22,7 @@ it exactly. Tables:
 
 from __future__ import annotations
 
+import copy
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -39,9 +40,9 @@ from ..planning.config import PlannerConfig, load_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..validation import choice, merge_tables, number, table
 
-__all__ = ["IDEAL_PLANT", "PlantConfig", "Scenario", "SensorConfig", "load"]
+__all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load"]
 
-IDEAL_PLANT: dict[str, dict[str, Any]] = {
+_IDEAL: dict[str, dict[str, Any]] = {
     "plant": {
         "uncertainty": 0.0, "current": "none", "payload_mass": 0.0,
         "payload_net_weight": 0.0, "time_constant": 0.0, "efficiency": 1.0,
@@ -51,8 +52,18 @@ IDEAL_PLANT: dict[str, dict[str, Any]] = {
         "attitude_sigma_deg": 0.0, "joint_mean_deg": 0.0, "joint_sigma_deg": 0.0,
     },
 }  # fmt: skip
-"""``changes`` for :func:`load` that make the plant the nominal model: no parameter
-uncertainty, current, payload, thruster lag or loss, and exact measurements."""
+
+
+def ideal_plant(changes: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Changes for :func:`load` that make the plant the nominal model (``changes`` over them).
+
+    No parameter uncertainty, current, payload, thruster lag or loss, and exact
+    measurements (no noise, no offsets); ``changes`` are merged table by table
+    (``ideal_plant({"plant": {"current": "paper"}})`` keeps the rest ideal).
+    A new nested dict each call.
+    """
+    return merge_tables(copy.deepcopy(_IDEAL), changes or {})
+
 
 _CURRENTS = ("paper", "none")
 
