@@ -6,8 +6,11 @@ The shared gains k1, k2 (and K_E) stay as in the scenario for every method
 disturbance estimation:
 
 * proposed / idc: the EKF's ``augment`` (a disturbance state for an unbiased
-  state estimate) and ``model_error`` (Q), IDC's T, the fuzzy ρ_max;
-* hinf_ekf: the EKF's ``model_error`` and the random walk's ``disturbance_time``.
+  state estimate) with its ``disturbance_channels`` (all, or the payload's:
+  heave, pitch, joints) and ``disturbance_time``, ``model_error`` (Q), IDC's T,
+  the fuzzy ρ_max;
+* hinf_ekf: the EKF's ``model_error``, the random walk's ``disturbance_time``
+  and ``disturbance_channels``.
 
 The criterion is IAE_pos + IAE_ori·(1 m) (the paper's two tracking metrics,
 orientation weighted by a 1 m lever) among the settings whose demand B⁺u_c
@@ -17,24 +20,32 @@ printed (and written with ``--out``) lists every setting.
 """
 
 import argparse
-import itertools
 import json
 import sys
 from typing import Any
 
+from uvms_opt.io import atomic_write_json
 from uvms_opt.sim import load, metrics, simulate
 
-PROPOSED_GRID = {
-    "augment": [False, True],
-    "model_error": [0.1, 1.0],
-    "T": [0.1, 0.2, 0.4],
-    "rho_max": [0.0, 0.1, 0.3],
-}
-HINF_GRID = {"model_error": [0.1, 1.0], "disturbance_time": [1.0, 5.0, 20.0]}
+PAYLOAD_CHANNELS = ["z", "theta", "q1", "q2", "q3"]  # where a payload at the end-effector acts
+PROPOSED_SETTINGS: list[dict[str, Any]] = [
+    {"augment": False, "model_error": me, "T": T, "rho_max": r}
+    for me in (0.1, 1.0) for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
+] + [
+    {"augment": True, "disturbance_channels": ch, "disturbance_time": td, "model_error": me,
+     "T": T, "rho_max": r}
+    for ch in ("all", PAYLOAD_CHANNELS) for td in (5.0, 60.0) for me in (0.1, 1.0)
+    for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
+]  # fmt: skip
+HINF_SETTINGS: list[dict[str, Any]] = [
+    {"disturbance_channels": ch, "model_error": me, "disturbance_time": td}
+    for ch in ("all", PAYLOAD_CHANNELS) for me in (0.1, 1.0) for td in (1.0, 5.0, 20.0, 60.0)
+]  # fmt: skip
 
 
 def _changes(setting: dict[str, Any], controller: str) -> dict[str, Any]:
-    est = {k: setting[k] for k in ("augment", "model_error", "disturbance_time") if k in setting}
+    keys = ("augment", "model_error", "disturbance_time", "disturbance_channels")
+    est = {k: setting[k] for k in keys if k in setting}
     if controller == "hinf_ekf":  # the baseline's own filter is its [estimator.hinf_ekf] table
         est = {"hinf_ekf": est}
     ctrl: dict[str, Any] = {}
@@ -50,11 +61,9 @@ def _score(m: dict[str, float]) -> float:
     return m["iae_pos"] + m["iae_ori"]
 
 
-def tune(scenario: str, method: str, grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
+def tune(scenario: str, method: str, settings: list[dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
-    keys = list(grid)
-    for values in itertools.product(*(grid[k] for k in keys)):
-        setting = dict(zip(keys, values, strict=True))
+    for i, setting in enumerate(settings, 1):
         controller = "hinf_ekf" if method == "hinf_ekf" else "proposed"
         sc = load(scenario, _changes(setting, controller))
         r = simulate(sc, "c1", controller)
@@ -75,7 +84,7 @@ def tune(scenario: str, method: str, grid: dict[str, list[Any]]) -> list[dict[st
             },
         }
         row["score"] = _score(m)
-        print(json.dumps(row), flush=True)
+        print(f"[{i}/{len(settings)}] {json.dumps(row)}", flush=True)
         rows.append(row)
     return rows
 
@@ -88,7 +97,7 @@ def main() -> int:
     scenarios = ["line", "circle"] if args.scenario == "all" else [args.scenario]
     out: dict[str, Any] = {}
     for sc in scenarios:
-        for method, grid in (("proposed", PROPOSED_GRID), ("hinf_ekf", HINF_GRID)):
+        for method, grid in (("proposed", PROPOSED_SETTINGS), ("hinf_ekf", HINF_SETTINGS)):
             print(f"# {sc} {method}", flush=True)
             rows = tune(sc, method, grid)
             # "proposed" includes its fuzzy term (ρ_max > 0; ρ_max = 0 is the idc ablation)
@@ -101,8 +110,7 @@ def main() -> int:
             print(f"# best {sc} {method}: {json.dumps(best)}", flush=True)
             out[f"{sc}/{method}"] = {"rows": rows, "best": best}
     if args.out:
-        with open(args.out, "w") as f:
-            json.dump(out, f, indent=2)
+        atomic_write_json(args.out, out)
     return 0
 
 

@@ -342,3 +342,33 @@ def test_non_finite_inputs_name_the_argument(model):
     with pytest.raises(DimensionError) as info:
         ekf.correct(np.zeros(6))
     assert info.value.name == "z"
+
+
+# --------------------------------------------------------------------------- channels
+
+
+def test_disturbance_channels_estimate_only_their_channels(model):
+    """A force on heave and joint 2 only: the filter restricted to the payload's channels
+    recovers it, and the channels left out stay exactly 0 (no random walk, known at 0)."""
+    from uvms_opt.estimation import paper_noise
+    from uvms_opt.estimation.config import EkfConfig
+
+    external = np.array([0.0, 0.0, -3.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    steps = 250
+    xis, _, taus = simulate(model, steps, external)
+    table = {"prediction": "rk4", "model_error": 0.1, "disturbance_time": 5.0,
+             "sigma_floor": 1e-4, "zeta_sigma": 0.1, "augment": True,
+             "disturbance_channels": ["z", "theta", "q1", "q2", "q3"]}  # fmt: skip
+    cfg = EkfConfig.from_table(table)
+    assert cfg.disturbance_channels == (2, 4, 6, 7, 8)
+    ekf = cfg.build(model, DT, paper_noise().sigma ** 2, True, xis[0])
+    d_hat = np.array([ekf.step(xis[k + 1], taus[k]).disturbance for k in range(steps)])
+    np.testing.assert_array_equal(d_hat[:, [0, 1, 3, 5]], 0.0)
+    err = np.abs(d_hat[-50:].mean(axis=0) - external)
+    assert err[2] < 0.05 and err[7] < 0.01, err
+    assert (
+        EkfConfig.from_table({**table, "disturbance_channels": "all"}).disturbance_channels is None
+    )
+    for bad in (["z", "z"], ["yaw"], [], "some"):
+        with pytest.raises(ParameterError, match=r"estimator\.disturbance_channels"):
+            EkfConfig.from_table({**table, "disturbance_channels": bad})

@@ -257,7 +257,7 @@ class SampledLoop:
         out += [f"thrust.T{i + 1}" for i in range(self.model.thrusters.n_thrusters)]
         if self.ekf is not None:
             out += [f"x_hat.xi.{c}" for c in coords] + [f"x_hat.zeta.{v}" for v in vels]
-            out += [f"x_hat.d.{c}" for c in coords][: self.ekf.n_states - 2 * m]
+            out += [f"x_hat.d.{coords[i]}" for i in self.ekf.disturbance_channels]
         elif self.idc is not None:
             out += [f"x_prev.xi.{c}" for c in coords] + [f"x_prev.zeta.{v}" for v in vels]
         out += [f"tau.{c}" for c in coords]
@@ -295,8 +295,8 @@ class SampledLoop:
         S[:, b["thrust"]] = result.f_delivered[k, : self.model.thrusters.n_thrusters]
         if self.ekf is not None:
             x = np.hstack([result.xi_hat[k - 1], result.zeta_hat[k - 1]])
-            if self.ekf.n_states > 2 * m:  # the augmented filter's d̂ is the controller's δ̂
-                x = np.hstack([x, result.delta_hat[k - 1]])
+            if self.ekf.n_states > 2 * m:  # d̂ taken as the controller's δ̂ on its channels
+                x = np.hstack([x, result.delta_hat[k - 1][:, self.ekf.disturbance_channels]])
             S[:, b["x_hat"]] = x
         elif self.idc is not None:
             S[:, b["x_prev"]] = np.hstack([result.xi[k - 1], result.zeta[k - 1]])
@@ -407,11 +407,11 @@ class SampledLoop:
             x_prev = s[b["x_hat"]]
             x_pred = self._ekf_rk4(x_prev, tau_prev)
             x_hat = x_pred + gain @ (xi + noise - x_pred[:m])
-            aug = self.ekf.n_states > 2 * m
-            estimate = StateEstimate(
-                x_hat[:m].copy(), x_hat[m : 2 * m].copy(),
-                disturbance=x_hat[2 * m :].copy() if aug else None,
-            )  # fmt: skip
+            d_hat = None
+            if self.ekf.n_states > 2 * m:
+                d_hat = np.zeros(m)
+                d_hat[self.ekf.disturbance_channels] = x_hat[2 * m :]
+            estimate = StateEstimate(x_hat[:m].copy(), x_hat[m : 2 * m].copy(), disturbance=d_hat)
             prev_xi, prev_zeta = x_prev[:m], x_prev[m : 2 * m]
             out[b["x_hat"]] = x_hat
         else:

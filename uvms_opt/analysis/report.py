@@ -250,7 +250,7 @@ def bandwidth_analysis(
     for k in _noise_points(base_ekf):
         x = np.concatenate([base_ekf.xi_hat[k], base_ekf.zeta_hat[k]])
         if ekf.n_states > x.shape[0]:
-            x = np.concatenate([x, base_ekf.delta_hat[k]])
+            x = np.concatenate([x, base_ekf.delta_hat[k][ekf.disturbance_channels]])
         lins.append(
             (
                 ekf_linearization(ekf, x, base_ekf.tau_applied[k]),

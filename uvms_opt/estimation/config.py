@@ -8,11 +8,31 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ParameterError
 from ..model.uvms import UVMSModel
+from ..planning.planner import COORDINATES
 from ..validation import choice, flag, number
 from .ekf import ExtendedKalmanFilter, default_initial_covariance, default_process_noise
 
 __all__ = ["EkfConfig"]
+
+
+def _channels(value: Any, n_dof: int, path: str) -> tuple[int, ...] | None:
+    """``"all"`` (None) or a list of coordinate names as indices."""
+    names = COORDINATES[:n_dof]
+    if value == "all":
+        return None
+    if (
+        not isinstance(value, (list, tuple))
+        or not value
+        or any(v not in names for v in value)
+        or len(set(value)) != len(value)
+    ):
+        raise ParameterError(
+            f"{path}.disturbance_channels",
+            f'expected "all" or a list of distinct names from {list(names)}, got {value!r}',
+        )
+    return tuple(sorted(names.index(v) for v in value))
 
 
 @dataclass(frozen=True)
@@ -37,6 +57,13 @@ class EkfConfig:
     sigma_floor
         Least standard deviation in R [m, rad], so that R stays definite when
         a scenario switches the sensor noise off.
+    disturbance_channels
+        Indices (into ξ's coordinates) of the channels whose disturbance the
+        augmented filter carries as states, or None for all. A payload acts
+        on heave, pitch and the joints only; a
+        disturbance state on every channel also lets the filter explain the
+        sensors' constant offsets and its own model error as forces, which
+        costs accuracy (docs/model.md §9).
     """
 
     prediction: str = "rk4"
@@ -45,6 +72,7 @@ class EkfConfig:
     sigma_floor: float = 1e-4
     zeta_sigma: float = 0.1
     augment: bool = False
+    disturbance_channels: tuple[int, ...] | None = None
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any], n_dof: int = 9) -> EkfConfig:
@@ -57,6 +85,7 @@ class EkfConfig:
             sigma_floor=number(d, "sigma_floor", 1e-9, 1.0, p),
             zeta_sigma=number(d, "zeta_sigma", 1e-6, 10.0, p),
             augment=flag(d, "augment", p),
+            disturbance_channels=_channels(d.get("disturbance_channels", "all"), n_dof, p),
         )
 
     def build(
@@ -68,13 +97,16 @@ class EkfConfig:
         xi0: np.ndarray,
     ) -> ExtendedKalmanFilter:
         """The filter on ``model`` with R = diag(``measurement_variance``), started at ξ0, ζ = 0."""
+        channels = self.disturbance_channels if augment_disturbance else None
         Q = default_process_noise(
-            model, dt, augment_disturbance, xi0, self.model_error, self.disturbance_time
-        )
+            model, dt, augment_disturbance, xi0, self.model_error, self.disturbance_time,
+            channels,
+        )  # fmt: skip
         P0 = default_initial_covariance(
-            model, augment_disturbance, measurement_variance, self.zeta_sigma
+            model, augment_disturbance, measurement_variance, self.zeta_sigma, channels
         )
         return ExtendedKalmanFilter(
             model, dt, Q, measurement_variance, P0, xi0, np.zeros(model.n_dof),
             augment_disturbance=augment_disturbance, prediction=self.prediction,
+            disturbance_channels=channels,
         )  # fmt: skip

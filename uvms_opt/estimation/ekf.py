@@ -148,7 +148,7 @@ def _cholesky_solve(low: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _derivative(
     x: np.ndarray,
     tau: np.ndarray,
-    augmented: bool,
+    channels: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
     dh: np.ndarray,
@@ -167,8 +167,8 @@ def _derivative(
     xi = x[:m].copy()
     zeta = x[m : 2 * m].copy()
     force = tau.copy()
-    if augmented:
-        force += x[2 * m : 3 * m]
+    for i in range(channels.shape[0]):  # d on the estimated channels
+        force[channels[i]] += x[2 * m + i]
     still = np.zeros(3)
     out = np.zeros(x.shape[0])
     out[:m] = state_transform_inverse(xi) @ zeta
@@ -183,7 +183,7 @@ def _derivative(
 def _derivative_and_jacobian(
     x: np.ndarray,
     tau: np.ndarray,
-    augmented: bool,
+    channels: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
     dh: np.ndarray,
@@ -203,8 +203,8 @@ def _derivative_and_jacobian(
     xi = x[:m].copy()
     zeta = x[m : 2 * m].copy()
     force = tau.copy()
-    if augmented:
-        force += x[2 * m : 3 * m]
+    for i in range(channels.shape[0]):  # d on the estimated channels
+        force[channels[i]] += x[2 * m + i]
     still = np.zeros(3)
 
     bias = inverse_dynamics(
@@ -253,9 +253,8 @@ def _derivative_and_jacobian(
         )  # fmt: skip
         for i in range(m):
             rhs[i, j] = -(perturbed[i] - force[i]) / h
-    if augmented:
-        for i in range(m):
-            rhs[i, 2 * m + i] = 1.0
+    for i in range(channels.shape[0]):
+        rhs[channels[i], 2 * m + i] = 1.0
     jac[m : 2 * m, :] = _cholesky_solve(low, rhs)
     return f, jac
 
@@ -268,7 +267,7 @@ def _predict(
     q_noise: np.ndarray,
     dt: float,
     rk4: bool,
-    augmented: bool,
+    channels: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
     dh: np.ndarray,
@@ -284,21 +283,21 @@ def _predict(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(X⁻ (N,), P⁻ (N, N)) over one period; Euler angles of X⁻ wrapped."""
     f, jac = _derivative_and_jacobian(
-        x, tau, augmented, mount_rotation, mount_position, dh, I_rb, I_a, I_total, restoring,
+        x, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total, restoring,
         D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
     if rk4:
         h = 0.5 * dt
         k2 = _derivative(
-            x + h * f, tau, augmented, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
+            x + h * f, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
             restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
         k3 = _derivative(
-            x + h * k2, tau, augmented, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
+            x + h * k2, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
             restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
         k4 = _derivative(
-            x + dt * k3, tau, augmented, mount_rotation, mount_position, dh, I_rb, I_a,
+            x + dt * k3, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a,
             I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
         x_new = x + dt / 6.0 * (f + 2.0 * k2 + 2.0 * k3 + k4)
@@ -344,6 +343,7 @@ def default_process_noise(
     xi: npt.ArrayLike | None = None,
     model_error: float = MODEL_ERROR,
     disturbance_time: float = DISTURBANCE_TIME,
+    disturbance_channels: npt.ArrayLike | None = None,
 ) -> np.ndarray:
     """Q (N, N) for a 10 % model error of :func:`typical_forces` (module docstring).
 
@@ -362,6 +362,9 @@ def default_process_noise(
         Relative error of :func:`typical_forces` behind Q on ζ [-], ≥ 0.
     disturbance_time
         T_d [s], > 0: the random walk lets d drift by F_typ in T_d.
+    disturbance_channels
+        Indices of the coordinates the disturbance block estimates (k of
+        them, N = 2(6+n) + k); default all.
 
     Returns
     -------
@@ -381,7 +384,9 @@ def default_process_noise(
     sigma_a2 = np.diag(m_inv @ np.diag((model_error * f_typ) ** 2) @ m_inv)  # (m/s²)², (rad/s²)²
     blocks = [(0.5 * dt * dt) ** 2 * sigma_a2, dt * dt * sigma_a2]
     if augment_disturbance:
-        blocks.append(f_typ**2 * dt / disturbance_time)
+        blocks.append(
+            f_typ[_channels(disturbance_channels, model.n_dof)] ** 2 * dt / disturbance_time
+        )
     return np.diag(np.concatenate(blocks))
 
 
@@ -390,6 +395,7 @@ def default_initial_covariance(
     augment_disturbance: bool = False,
     measurement_variance: npt.ArrayLike | None = None,
     zeta_sigma: float = 0.1,
+    disturbance_channels: npt.ArrayLike | None = None,
 ) -> np.ndarray:
     """P0 (N, N): one measurement on ξ, ``zeta_sigma`` on ζ, F_typ on d.
 
@@ -405,6 +411,8 @@ def default_initial_covariance(
     zeta_sigma
         Initial standard deviation of ζ [m/s, rad/s], > 0 (0.1 by default; a
         run that starts at rest knows ζ far better).
+    disturbance_channels
+        As in :func:`default_process_noise`.
 
     Returns
     -------
@@ -420,8 +428,29 @@ def default_initial_covariance(
         raise ParameterError("estimator.zeta_sigma", f"must be > 0, got {zeta_sigma}")
     blocks = [var_xi, np.full(m, zeta_sigma**2)]
     if augment_disturbance:
-        blocks.append(typical_forces(model.n_joints) ** 2)
+        f_typ = typical_forces(model.n_joints)
+        blocks.append(f_typ[_channels(disturbance_channels, m)] ** 2)
     return np.diag(np.concatenate(blocks))
+
+
+def _channels(channels: npt.ArrayLike | None, m: int) -> np.ndarray:
+    """The disturbance channels as a sorted int array (default all m)."""
+    if channels is None:
+        return np.arange(m)
+    c = np.asarray(channels)
+    if (
+        c.ndim != 1
+        or c.size == 0
+        or not np.issubdtype(c.dtype, np.integer)
+        or np.unique(c).size != c.size
+        or c.min() < 0
+        or c.max() >= m
+    ):
+        raise ParameterError(
+            "estimator.disturbance_channels",
+            f"expected distinct coordinate indices in [0, {m}), got {channels!r}",
+        )
+    return np.sort(c).astype(np.int64)
 
 
 def _period(dt: float) -> float:
@@ -475,7 +504,8 @@ class ExtendedKalmanFilter(Estimator):
 
     See the module docstring for the model, the Jacobian and the default
     noise. Covariances may be given as matrices or as their diagonals
-    (variances, 1-D); N = 2(6+n), or 3(6+n) with ``augment_disturbance``.
+    (variances, 1-D); N = 2(6+n), or 2(6+n) + k with ``augment_disturbance``
+    on k disturbance channels.
 
     Parameters
     ----------
@@ -501,9 +531,13 @@ class ExtendedKalmanFilter(Estimator):
         ``augment_disturbance``); default 0.
     augment_disturbance
         Carry the lumped disturbance d as a random-walk state:
-        ``ζ̇ = M^{-1}(τ + d − n)``, ``ḋ = 0``.
+        ``ζ̇ = M^{-1}(τ + S d − n)``, ``ḋ = 0``.
     prediction
         ``"rk4"`` (default) or ``"euler"``, see :class:`Prediction`.
+    disturbance_channels
+        Indices of the coordinates d acts on (S selects them; the estimate's
+        ``disturbance`` is 0 on the others); default all 6+n. A payload acts
+        on heave, pitch and the joints only (docs/model.md §9).
 
     Raises
     ------
@@ -526,6 +560,7 @@ class ExtendedKalmanFilter(Estimator):
         d0: npt.ArrayLike | None = None,
         augment_disturbance: bool = False,
         prediction: Prediction | str = Prediction.RK4,
+        disturbance_channels: npt.ArrayLike | None = None,
     ) -> None:
         self.model = model
         self.dt = _period(dt)
@@ -539,8 +574,17 @@ class ExtendedKalmanFilter(Estimator):
             ) from None
         m = model.n_dof
         self._m = m
-        self.n_states = (3 if self.augment_disturbance else 2) * m
-        """Size N of the filter state."""
+        if disturbance_channels is not None and not self.augment_disturbance:
+            raise ParameterError(
+                "ekf.disturbance_channels", "given without augment_disturbance=True"
+            )
+        self.disturbance_channels = (
+            _channels(disturbance_channels, m) if self.augment_disturbance
+            else np.zeros(0, dtype=np.int64)
+        )  # fmt: skip
+        """Coordinates whose disturbance the state carries (k,), empty without it."""
+        self.n_states = 2 * m + self.disturbance_channels.shape[0]
+        """Size N of the filter state, 2(6+n) + k."""
         n_x = self.n_states
 
         if R is None:
@@ -548,11 +592,17 @@ class ExtendedKalmanFilter(Estimator):
         self.R = _covariance(R, "ekf.R", m, definite=True)
         """Measurement noise (6+n, 6+n) [m², rad²]."""
         if Q is None:
-            Q = default_process_noise(model, self.dt, self.augment_disturbance)
+            Q = default_process_noise(
+                model, self.dt, self.augment_disturbance,
+                disturbance_channels=self.disturbance_channels,
+            )  # fmt: skip
         self.Q = _covariance(Q, "ekf.Q", n_x, definite=False)
         """Process noise per period (N, N)."""
         if P0 is None:
-            P0 = default_initial_covariance(model, self.augment_disturbance, np.diag(self.R))
+            P0 = default_initial_covariance(
+                model, self.augment_disturbance, np.diag(self.R),
+                disturbance_channels=self.disturbance_channels,
+            )  # fmt: skip
         self.P0 = _covariance(P0, "ekf.P0", n_x, definite=False)
         """Initial covariance (N, N)."""
         for cov in (self.R, self.Q, self.P0):
@@ -592,7 +642,7 @@ class ExtendedKalmanFilter(Estimator):
         tau = _finite_vector(tau, "tau", self._m)
         self._x, self._P = _predict(
             self._x, self._P, tau, self.Q, self.dt, self.prediction is Prediction.RK4,
-            self.augment_disturbance, *self._kernel_args,
+            self.disturbance_channels, *self._kernel_args,
         )  # fmt: skip
         self._corrected = False
 
@@ -620,9 +670,15 @@ class ExtendedKalmanFilter(Estimator):
             xi=self._x[:m].copy(),
             zeta=self._x[m : 2 * m].copy(),
             covariance=self._P.copy(),
-            disturbance=self._x[2 * m :].copy() if self.augment_disturbance else None,
+            disturbance=self._disturbance() if self.augment_disturbance else None,
             corrected=self._corrected,
         )
+
+    def _disturbance(self) -> np.ndarray:
+        """d̂ (6+n,) [N, N·m]: the state's channels, 0 on the others."""
+        d = np.zeros(self._m)
+        d[self.disturbance_channels] = self._x[2 * self._m :]
+        return d
 
     # ---------------------------------------------------------------- model access
     @property
@@ -634,13 +690,13 @@ class ExtendedKalmanFilter(Estimator):
         """f(X, τ) (N,) of the filter's model for X (N,) and τ (6+n,)."""
         x = _finite_vector(x, "x", self.n_states)
         tau = _finite_vector(tau, "tau", self._m)
-        return _derivative(x, tau, self.augment_disturbance, *self._kernel_args)
+        return _derivative(x, tau, self.disturbance_channels, *self._kernel_args)
 
     def state_jacobian(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> np.ndarray:
         """∂f/∂X (N, N) at X (N,) and τ (6+n,), as used for Φ = I + Δt ∂f/∂X."""
         x = _finite_vector(x, "x", self.n_states)
         tau = _finite_vector(tau, "tau", self._m)
-        return _derivative_and_jacobian(x, tau, self.augment_disturbance, *self._kernel_args)[1]
+        return _derivative_and_jacobian(x, tau, self.disturbance_channels, *self._kernel_args)[1]
 
     def _set_state(self, xi: np.ndarray, zeta: np.ndarray) -> None:
         m = self._m
@@ -649,7 +705,7 @@ class ExtendedKalmanFilter(Estimator):
         x[3:6] = [float(_wrap_to_pi(v)) for v in x[3:6]]
         x[m : 2 * m] = zeta
         if self.augment_disturbance:
-            x[2 * m :] = self._d0
+            x[2 * m :] = self._d0[self.disturbance_channels]
         self._x = x
         self._P = self.P0.copy()
         self._corrected = True

@@ -69,7 +69,7 @@ _CURRENTS = ("paper", "none")
 
 _ESTIMATOR_KEYS = {
     "prediction": None, "model_error": None, "disturbance_time": None,
-    "sigma_floor": None, "zeta_sigma": None, "augment": None,
+    "sigma_floor": None, "zeta_sigma": None, "augment": None, "disturbance_channels": None,
 }  # fmt: skip
 #: Every key a scenario table may hold (None: a value; a dict: a sub-table). A key not
 #: listed is a typo until proven otherwise, and is rejected with the accepted ones.
