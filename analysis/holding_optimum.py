@@ -11,11 +11,11 @@
 2. proposed_c2 *started* at ξ* (plant and plan; the end-effector path is the
    same, since ξ* has the initial end-effector pose), against proposed_c2 from
    the shipped initial state — an upper bound on the saving without any
-   transition cost — with the shipped EKF and with its ``model_error`` at 0.3
-   and 3 (the estimator's process noise sets how much sensor noise reaches the
-   command, which is most of the energy at a given tracking); and, with the
-   shipped model_error, with the exact state (no estimator) and with the
-   disturbance-augmented EKF (also with a slower disturbance random walk).
+   transition cost — with the shipped EKF (a disturbance state on the payload's
+   channels), with its ``model_error`` at 0.3 and 3 (the estimator's process
+   noise sets how much sensor noise reaches the command, which is most of the
+   energy at a given tracking), with the exact state (no estimator), with the
+   plain EKF shipped before, and with a disturbance state on every channel.
 
 Prints one line per run and writes every row (docs/results.md, "Energy").
 """
@@ -35,14 +35,15 @@ from uvms_opt.model.uvms import UVMSModel
 from uvms_opt.sim import load, metrics, simulate
 
 VARIANTS = {  # label: (scenario changes, estimator)
-    **{f"model_error {me}": ({"estimator": {"model_error": me}}, "ekf") for me in (0.3, 1.0, 3.0)},
+    "shipped filter": ({}, "ekf"),
+    **{f"shipped filter, model_error {me}": ({"estimator": {"model_error": me}}, "ekf")
+       for me in (0.3, 3.0)},
     "exact state": ({}, "exact"),
-    "augmented EKF": ({"estimator": {"augment": True}}, "ekf"),
-    "augmented EKF, model_error 0.1, disturbance_time 60 s": (
-        {"estimator": {"augment": True, "model_error": 0.1, "disturbance_time": 60.0}},
-        "ekf",
-    ),
-}
+    "plain EKF, model_error 1.0": ({"estimator": {"augment": False, "model_error": 1.0}}, "ekf"),
+    "every channel, model_error 0.1, disturbance_time 60 s": (
+        {"estimator": {"disturbance_channels": "all", "model_error": 0.1,
+                       "disturbance_time": 60.0}}, "ekf"),
+}  # fmt: skip
 PITCH_LIMITS_DEG = (0.0, 3.0, 6.0, 10.0)
 JOINT_WEIGHTS = (1.0, 5.0, 20.0)
 TORQUE_LIMIT = 2.5  # [N·m] on the holding joint torques

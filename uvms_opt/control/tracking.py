@@ -46,9 +46,10 @@ acts only where it does not move the end-effector position; :math:`\bar J`
 has rank 3 in every configuration (the vehicle translates), so the law has no
 singularity. The force is :math:`u = M^* [\dot ζ_a; \dot ζ_φ] + c` (u_φ = 0).
 On the ideal plant it holds the end-effector within 0.2 mm; on the full plant
-(payload, current, model error, noise, lag together) the arm and the passive
-roll it now steers fall into a growing oscillation (roll up to 15–30°), so the
-shipped scenarios keep ``"term"`` (docs/model.md §9, ``analysis/ee_law.py``).
+(payload, current, model error, noise, lag together) the arm steers the
+passive roll (6–16° against 3–6°) and the orientation error grows four to six
+times, so the shipped scenarios keep ``"term"`` (docs/model.md §9,
+``analysis/ee_law.py``).
 """
 
 from __future__ import annotations
