@@ -309,6 +309,26 @@ def test_actuator_infeasibility_from_the_disturbance_estimate_is_relaxed(model):
     assert any(row.startswith("tau_m") for row in result.relaxed)
 
 
+def test_a_row_beyond_its_bound_at_rest_keeps_headroom(model):
+    """A joint torque the disturbance estimate already pushes past its bound is widened to
+    that holding torque plus holding_headroom (a fraction of the bound), so the plan keeps
+    room to accelerate; the step reports the row."""
+    for headroom in (0.0, 0.1):
+        planner = build_hqp_planner(model, config(), HQPSettings(holding_headroom=headroom))
+        xi, _ = model.initial_state()
+        delta_hat = np.zeros(9)
+        delta_hat[7] = -10.0  # joint 2: the holding torque is n − δ̂ ≈ 10 N·m > 3 N·m
+        stack = planner.build_stack(Configuration.of(model, xi), 1.0, np.zeros(9), delta_hat)
+        n_in = model.thrusters.n_inputs
+        row = n_in - 2  # tau_m2 upper among [T1..T5, tau_m1..3] upper rows
+        assert stack.row_labels[row] == "tau_m2 upper"
+        at_rest = stack.G @ np.zeros(stack.n) - stack.h  # F(ζ_prev) − bound, scaled
+        assert at_rest[row] == pytest.approx(-headroom, abs=1e-12)
+        assert at_rest[0] < 0.0  # T1 upper: within its bound, not widened
+        _, result = planner.step(xi, 1.0, np.zeros(9), delta_hat)
+        assert "tau_m2 upper (holding)" in result.relaxed
+
+
 def test_joint_limits_hold_when_active(model, rng):
     settings = HQPSettings(joint_gain=1.0, actuator=False, v_max=np.full(9, 1e3))
     planner = build_hqp_planner(model, config("circle", "c1"), settings)
@@ -554,6 +574,7 @@ def test_settings_and_metric_are_validated(model):
     with pytest.raises(uvms_opt.ParameterError, match=r"hqp\.joint_gain"):
         HQPSettings(joint_gain=0.0)
     for name, value in (("holding_time", 0.0), ("pitch_limit", 2.0), ("holding_level", -1),
+                        ("holding_headroom", 1.5),
                         ("holding_damping", -1.0), ("holding_joint_weight", 0.0)):  # fmt: skip
         with pytest.raises(uvms_opt.ParameterError, match=rf"hqp\.{name}"):
             HQPSettings(**{name: value})

@@ -221,6 +221,9 @@ class HQPSettings:
         Whether actuator feasibility is a hard constraint.
     actuator_margin
         μ_a ∈ [0, 1): the fraction of each bound kept free (0.1: ±54 N, ±2.7 N·m).
+    holding_headroom
+        Where the holding force is already beyond a bound, the row is widened
+        to it plus this fraction of the bound (reported as ``"<row> (holding)"``).
     effort_level
         Insert the one-step effort as a level at this position of the stack
         (0 = top; e.g. 1 just below the end-effector task), or None.
@@ -269,6 +272,7 @@ class HQPSettings:
     joint_gain: float = 0.5
     actuator: bool = True
     actuator_margin: float = 0.1
+    holding_headroom: float = 0.1
     effort_level: int | None = None
     effort_weight: float = 0.0
     gradient_level: int | None = None
@@ -312,6 +316,7 @@ class HQPSettings:
             ("joint_margin", self.joint_margin >= 0.0, ">= 0"),
             ("joint_gain", 0.0 < self.joint_gain <= 1.0, "in (0, 1]"),
             ("actuator_margin", 0.0 <= self.actuator_margin < 1.0, "in [0, 1)"),
+            ("holding_headroom", 0.0 <= self.holding_headroom <= 1.0, "in [0, 1]"),
             ("effort_weight", self.effort_weight >= 0.0, ">= 0"),
             ("gradient_gain", self.gradient_gain >= 0.0, ">= 0"),
             ("holding_time", self.holding_time > 0.0, "> 0 [s]"),
@@ -1160,6 +1165,7 @@ def _hard_constraints(
     b_scaled: np.ndarray,
     f_lower: np.ndarray,
     f_upper: np.ndarray,
+    headroom: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The hard constraints on the variables ``index``: box and actuator rows.
 
@@ -1170,11 +1176,14 @@ def _hard_constraints(
     An empty M (0, 0) gives no actuator rows.
 
     A row whose *holding* force ``B⁺(n − δ̂)`` (the force at ζ = ζ_prev) is
-    already beyond its bound is widened to that force: the plan may not make it
-    worse, but it is not asked to bring it back by accelerating either — the
-    minimal-slack relaxation would otherwise trade the path for thrust that no
-    motion can give (with tightened bounds the plan let the vehicle sink to
-    unload the heave thrusters and left the path).
+    already beyond its bound is widened to that force plus ``headroom`` (a
+    fraction of the bound): the plan may not make it much worse, but it is not
+    asked to bring it back by accelerating either — the minimal-slack
+    relaxation would otherwise trade the path for thrust that no motion can give
+    (with tightened bounds the plan let the vehicle sink to unload the heave
+    thrusters and left the path) — and it keeps room to accelerate along the
+    path (without it the tight scenario's plan, pinned at joint 2's holding
+    torque, fell behind: IAE_pos 2.67 against 1.32 with 0.1).
     """
     n = index.shape[0]
     lb = np.empty(n)
@@ -1197,8 +1206,8 @@ def _hard_constraints(
     e = b_scaled @ c_vec
     m = E.shape[0]
     hold = b_scaled @ (bias - delta)
-    upper = np.maximum(f_upper, hold)
-    lower = np.minimum(f_lower, hold)
+    upper = np.where(hold > f_upper, hold + headroom, f_upper)
+    lower = np.where(hold < f_lower, hold - headroom, f_lower)
     G = np.empty((2 * m, n))
     h = np.empty(2 * m)
     G[:m] = E
@@ -1444,6 +1453,7 @@ class HierarchicalPlanner(KinematicPlanner):
         lb, ub, E, e, G, h = _hard_constraints(
             idx, s.v_max, xi[6:], self._q_lower, self._q_upper, s.joint_margin, s.joint_gain,
             self.dt, M, bias, zp, dh, self._b_scaled, self._f_lower, self._f_upper,
+            s.holding_headroom,
         )  # fmt: skip
         holding = None
         if s.holding_level is not None:
