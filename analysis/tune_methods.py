@@ -30,16 +30,17 @@ from uvms_opt.sim import load, metrics, simulate
 PAYLOAD_CHANNELS = ["z", "theta", "q1", "q2", "q3"]  # where a payload at the end-effector acts
 PROPOSED_SETTINGS: list[dict[str, Any]] = [
     {"augment": False, "model_error": me, "T": T, "rho_max": r}
-    for me in (0.1, 1.0) for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
+    for me in (0.1, 0.3, 1.0) for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
 ] + [
     {"augment": True, "disturbance_channels": ch, "disturbance_time": td, "model_error": me,
      "T": T, "rho_max": r}
-    for ch in ("all", PAYLOAD_CHANNELS) for td in (5.0, 60.0) for me in (0.1, 1.0)
+    for ch in ("all", PAYLOAD_CHANNELS) for td in (5.0, 60.0) for me in (0.1, 0.3, 1.0)
     for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
 ]  # fmt: skip
 HINF_SETTINGS: list[dict[str, Any]] = [
     {"disturbance_channels": ch, "model_error": me, "disturbance_time": td}
-    for ch in ("all", PAYLOAD_CHANNELS) for me in (0.1, 1.0) for td in (1.0, 5.0, 20.0, 60.0)
+    for ch in ("all", PAYLOAD_CHANNELS) for me in (0.1, 0.3, 1.0)
+    for td in (1.0, 5.0, 20.0, 60.0)
 ]  # fmt: skip
 
 

@@ -47,8 +47,8 @@ has rank 3 in every configuration (the vehicle translates), so the law has no
 singularity. The force is :math:`u = M^* [\dot ζ_a; \dot ζ_φ] + c` (u_φ = 0).
 On the ideal plant it holds the end-effector within 0.2 mm; on the full plant
 (payload, current, model error, noise, lag together) the arm steers the
-passive roll (6–16° against 3–6°) and the orientation error grows four to six
-times, so the shipped scenarios keep ``"term"`` (docs/model.md §9,
+passive roll and the orientation error grows three to eight times, so the
+shipped scenarios keep ``"term"`` (docs/model.md §9,
 ``analysis/ee_law.py``).
 """
 
