@@ -372,3 +372,10 @@ def test_disturbance_channels_estimate_only_their_channels(model):
     for bad in (["z", "z"], ["yaw"], [], "some"):
         with pytest.raises(ParameterError, match=r"estimator\.disturbance_channels"):
             EkfConfig.from_table({**table, "disturbance_channels": bad})
+    # the filter itself takes indices: 2(6+n) + k states
+    assert ekf.n_states == 18 + 5
+    for bad_idx in ([2, 2], [9], [], [0.5]):
+        with pytest.raises(ParameterError, match="disturbance_channels"):
+            ExtendedKalmanFilter(model, DT, augment_disturbance=True, disturbance_channels=bad_idx)
+    with pytest.raises(ParameterError, match="without augment_disturbance"):
+        ExtendedKalmanFilter(model, DT, disturbance_channels=[2])

@@ -17,7 +17,7 @@ from .ekf import ExtendedKalmanFilter, default_initial_covariance, default_proce
 __all__ = ["EkfConfig"]
 
 
-def _channels(value: Any, n_dof: int, path: str) -> tuple[int, ...] | None:
+def _channel_indices(value: Any, n_dof: int, path: str) -> tuple[int, ...] | None:
     """``"all"`` (None) or a list of coordinate names as indices."""
     names = COORDINATES[:n_dof]
     if value == "all":
@@ -60,10 +60,10 @@ class EkfConfig:
     disturbance_channels
         Indices (into ξ's coordinates) of the channels whose disturbance the
         augmented filter carries as states, or None for all. A payload acts
-        on heave, pitch and the joints only; a
-        disturbance state on every channel also lets the filter explain the
-        sensors' constant offsets and its own model error as forces, which
-        costs accuracy (docs/model.md §9).
+        on heave, pitch and the joints only; a disturbance state on every
+        channel also lets the filter explain the sensors' constant offsets
+        and its own model error as forces, which costs accuracy
+        (docs/model.md §9).
     """
 
     prediction: str = "rk4"
@@ -85,7 +85,7 @@ class EkfConfig:
             sigma_floor=number(d, "sigma_floor", 1e-9, 1.0, p),
             zeta_sigma=number(d, "zeta_sigma", 1e-6, 10.0, p),
             augment=flag(d, "augment", p),
-            disturbance_channels=_channels(d.get("disturbance_channels", "all"), n_dof, p),
+            disturbance_channels=_channel_indices(d.get("disturbance_channels", "all"), n_dof, p),
         )
 
     def build(
