@@ -263,10 +263,10 @@ class TrackingController(Controller):
                 "reference", "ee_law = 'priority' needs ee_velocity and ee_acceleration"
             )
         jac = err.jacobian
-        f = self.gains.k_E * err.e_E
-        f[:3] = 0.0  # the orientation stays a term of the joint-space acceleration
-        if f.any():
-            a0 = a0 - np.linalg.solve(M, jac.T @ _operational_force(M, jac, f))
+        e_ori = err.e_E.copy()
+        e_ori[:3] = 0.0  # the orientation stays a term of the joint-space acceleration
+        if (self.gains.k_E[3:] * e_ori[3:]).any():
+            a0 = a0 - np.linalg.solve(M, jac.T @ self.end_effector_force(M, jac, e_ori))
         # J̇_p ζ by a central difference along ξ̇ = J_ξ(ξ) ζ
         h = _JDOT_STEP
         xi_dot = self.model.xi_dot(xi, zeta)

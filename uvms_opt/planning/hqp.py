@@ -126,7 +126,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property, lru_cache
 from typing import Any, NamedTuple
@@ -184,7 +184,7 @@ _RELAX_MARGIN = 1e-4
 _SHORTCUT = "unconstrained"  # QPResult.backend when the shortcut answered
 _EMPTY = np.zeros(0)
 _NO_ROWS = np.zeros((0, 0))
-_GRADIENT_STEP = 1e-6  # forward-difference step of ∇_ξ c [m, rad]
+_GRADIENT_STEP = 1e-6  # forward-difference step in ξ of the energy tasks [m, rad]
 _LATERAL_ROWS = (2, 3)  # ψ and q1 among η_s = [φ, θ, ψ, q1, q2] of (39)
 
 
@@ -1217,6 +1217,19 @@ def _hard_constraints(
     return lb, ub, E, e, G, h
 
 
+def _forward_jacobian(
+    fun: Callable[[np.ndarray], np.ndarray], xi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(f(ξ) (k,), ∂f/∂ξ (k, 6+n)) by forward differences of step ``_GRADIENT_STEP``."""
+    f0 = fun(xi)
+    d = np.empty((f0.shape[0], xi.shape[0]))
+    for j in range(xi.shape[0]):
+        x = xi.copy()
+        x[j] += _GRADIENT_STEP
+        d[:, j] = (fun(x) - f0) / _GRADIENT_STEP
+    return f0, d
+
+
 # ----------------------------------------------------------------------------- planner
 @dataclass(frozen=True, eq=False)
 class HQPPlan(Plan):
@@ -1566,24 +1579,14 @@ class HierarchicalPlanner(KinematicPlanner):
         """
         f_E = self.payload_force(xi, delta_hat)
         rest = delta_hat - self.model.jacobian(xi)[:3].T @ f_E
-        f0 = self.holding_force(xi, f_E, rest)
-        d = np.empty((f0.shape[0], xi.shape[0]))
-        for j in range(xi.shape[0]):
-            x = xi.copy()
-            x[j] += _GRADIENT_STEP
-            d[:, j] = (self.holding_force(x, f_E, rest) - f0) / _GRADIENT_STEP
+        f0, d = _forward_jacobian(lambda x: self.holding_force(x, f_E, rest), xi)
         a = (d @ state_transform_inverse(xi))[:, self.index]  # Ḟ_h = ∂F_h/∂ξ J_ξ⁻¹ ζ
         return a, -f0 / self.settings.holding_time
 
     def _effort_gradient_target(self, xi: np.ndarray, delta_hat: np.ndarray) -> np.ndarray:
         """``−k_g J_ξ^{-T} ∇_ξ c`` on the variables: steepest descent of c(ξ) in ζ."""
-        c0 = self.static_effort(xi, delta_hat)
-        grad = np.empty(xi.shape[0])
-        for j in range(xi.shape[0]):
-            x = xi.copy()
-            x[j] += _GRADIENT_STEP
-            grad[j] = (self.static_effort(x, delta_hat) - c0) / _GRADIENT_STEP
-        g_zeta = state_transform_inverse(xi).T @ grad  # ċ = ∇cᵀ J_ξ^{-1} ζ
+        _, grad = _forward_jacobian(lambda x: np.array([self.static_effort(x, delta_hat)]), xi)
+        g_zeta = state_transform_inverse(xi).T @ grad[0]  # ċ = ∇cᵀ J_ξ^{-1} ζ
         return -self.settings.gradient_gain * g_zeta[self.index]
 
     # ------------------------------------------------------------------ solving
