@@ -1,10 +1,13 @@
 """The HQP planner's energy tasks against proposed_c2 on a scenario (issue 6's energy target).
 
-Run: ``python analysis/energy_tasks.py [--scenario line] [--out FILE]``. Each row is one
+Run: ``python analysis/energy_tasks.py [--scenario line] [--sensors ideal] [--out FILE]``.
+Each row is one
 setting of ``[planner.hqp]`` (the energy tasks of ``uvms_opt/planning/hqp.py``),
 run as proposed_hqp_qp; the energy saving is against proposed_c2 on the same
 scenario, and the tracking (IAE_pos) is reported beside it, since the target
-asks for the saving "at no worse IAE_pos".
+asks for the saving "at no worse IAE_pos". ``--sensors ideal`` runs every row,
+the reference included, with the sensors' offsets and σ at zero: what the plan
+saves when the estimate is not what decides the tracking (docs/results.md).
 """
 
 import argparse
@@ -37,19 +40,27 @@ SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"holding_level": 1, "pitch_limit": 0.17, "holding_joint_weight": 5.0},
     ),
 )
+IDEAL_SENSORS = {
+    "sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0, "joint_mean_deg": 0.0,
+                "position_sigma": 0.0, "attitude_sigma_deg": 0.0, "joint_sigma_deg": 0.0}
+}  # fmt: skip
 KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound", "max_thrust_demand")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="line")
+    parser.add_argument("--sensors", choices=("specified", "ideal"), default="specified",
+                        help="the scenario's sensors (default) or ideal ones")  # fmt: skip
     parser.add_argument("--out", help="write the rows as JSON")
     args = parser.parse_args()
-    base = metrics(simulate(load(args.scenario), "c2", "proposed"))
+    sensors = IDEAL_SENSORS if args.sensors == "ideal" else {}
+    base = metrics(simulate(load(args.scenario, sensors), "c2", "proposed"))
     rows = [{"setting": "proposed_c2", **{k: base[k] for k in KEYS}}]
     print(json.dumps(rows[0]), flush=True)
     for label, hqp in SETTINGS:
-        r = simulate(load(args.scenario, {"planner": {"hqp": hqp}}), "hqp", "proposed", "qp")
+        changes = {**sensors, "planner": {"hqp": hqp}}
+        r = simulate(load(args.scenario, changes), "hqp", "proposed", "qp")
         m = metrics(r)
         row = {"setting": label, "hqp": hqp, "status": r.status, **{k: m[k] for k in KEYS}}
         row["energy_saving_pct"] = 100.0 * (1.0 - m["energy"] / base["energy"])

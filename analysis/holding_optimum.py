@@ -16,6 +16,15 @@
    noise sets how much sensor noise reaches the command, which is most of the
    energy at a given tracking), with the exact state (no estimator), with the
    plain EKF shipped before, and with a disturbance state on every channel.
+3. The sensors taken apart (SPEC §9: each measured coordinate has a constant
+   offset, the "mean", and a Gaussian σ): the shipped filter with the offsets
+   only, with the σ only, and with ideal sensors. Each start also records the
+   end-effector bias the offsets alone cause through the forward kinematics
+   (``offset_bias``: p_E(ξ + mean) − p_E(ξ), NED [m]), and each run its mean
+   end-effector error ``mean_ee_error`` (true − reference, NED [m]): the
+   controller puts the *estimated* end-effector on the path, so with ideal
+   tracking the true one sits at −offset_bias, and a configuration's own
+   tracking error either cancels part of that or adds to it.
 
 Prints one line per run and writes every row (docs/results.md, "Energy").
 """
@@ -43,6 +52,16 @@ VARIANTS = {  # label: (scenario changes, estimator)
     "every channel, model_error 0.1, disturbance_time 60 s": (
         {"estimator": {"disturbance_channels": "all", "model_error": 0.1,
                        "disturbance_time": 60.0}}, "ekf"),
+    "offsets only (σ 0)": (
+        {"sensors": {"position_sigma": 0.0, "attitude_sigma_deg": 0.0,
+                     "joint_sigma_deg": 0.0}}, "ekf"),
+    "σ only (offsets 0)": (
+        {"sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0,
+                     "joint_mean_deg": 0.0}}, "ekf"),
+    "ideal sensors": (
+        {"sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0, "joint_mean_deg": 0.0,
+                     "position_sigma": 0.0, "attitude_sigma_deg": 0.0,
+                     "joint_sigma_deg": 0.0}}, "ekf"),
 }  # fmt: skip
 PITCH_LIMITS_DEG = (0.0, 3.0, 6.0, 10.0)
 JOINT_WEIGHTS = (1.0, 5.0, 20.0)
@@ -99,7 +118,14 @@ def run_c2(changes: dict, xi_start: np.ndarray | None, estimator: str = "ekf") -
             r = simulate(scenario, "c2", "proposed", estimator=estimator)
     m = metrics(r)
     keys = ("iae_pos", "iae_ori", "energy", "time_at_bound", "max_thrust_demand")
-    return {k: m[k] for k in keys} | {"status": r.status}
+    mean_error = (r.ee_position - r.ee_reference).mean(axis=0)
+    return {k: m[k] for k in keys} | {"mean_ee_error": mean_error.tolist(), "status": r.status}
+
+
+def offset_bias(model: UVMSModel, xi: np.ndarray) -> np.ndarray:
+    """p_E(ξ + mean) − p_E(ξ) (3,) [m], NED: the end-effector bias of the sensors' offsets."""
+    mean = load("line").sensors.noise.mean
+    return model.end_effector_pose(xi + mean)[1] - model.end_effector_pose(xi)[1]
 
 
 def main() -> int:
@@ -110,8 +136,9 @@ def main() -> int:
     f_E = np.array([0.0, 0.0, load("line").plant.payload_net_weight])
     rows = []
     base = {v: run_c2(ch, None, est) for v, (ch, est) in VARIANTS.items()}
+    bias = offset_bias(model, model.initial_state()[0]).tolist()
     for v, m in base.items():
-        rows.append({"start": "shipped", "variant": v, **m})
+        rows.append({"start": "shipped", "variant": v, "offset_bias": bias, **m})
         print(f"shipped start, {v}: IAE_pos {m['iae_pos']:.3f} energy {m['energy']:.0f}",
               flush=True)  # fmt: skip
     n = len(PITCH_LIMITS_DEG) * len(JOINT_WEIGHTS)
@@ -124,7 +151,8 @@ def main() -> int:
                 print(f"[{i}/{n}] pitch ≤ {pitch}°, w_joint {wj}: no optimum found", flush=True)
                 continue
             opt = {"pitch_limit_deg": pitch, "joint_weight": wj, "xi": x.tolist(),
-                   "holding_force": f.tolist(), "holding_sq": float(f @ f)}  # fmt: skip
+                   "holding_force": f.tolist(), "holding_sq": float(f @ f),
+                   "offset_bias": offset_bias(model, x).tolist()}  # fmt: skip
             for v, (ch, est) in VARIANTS.items():
                 m = run_c2(ch, x, est)
                 saving = 100.0 * (1.0 - m["energy"] / base[v]["energy"])

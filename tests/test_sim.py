@@ -167,6 +167,28 @@ def test_ideal_plant_tracks_within_1mm(scenario):
     assert np.abs(r.u[:, 3]).max() < 1e-6  # and the law asks nothing of it
 
 
+def test_sensor_offsets_move_the_true_end_effector_by_their_kinematic_bias(model):
+    """The sensors' constant offsets (SPEC §9's means) cannot be observed: the EKF's
+    estimate is the true state plus the offsets, the controller puts the *estimated*
+    end-effector on the path, and the true one sits at minus the offsets' bias through
+    the forward kinematics, ``p_E(ξ + mean) − p_E(ξ)`` — 20–22 mm along the whole line,
+    whatever the configuration (docs/results.md, "Energy", the bound)."""
+    offsets = {"position_mean": 0.01, "attitude_mean_deg": 0.5, "joint_mean_deg": 0.05}
+    scenario = load("line", ideal_plant({"controller": {"ee_law": "priority"},
+                                         "sensors": offsets}))  # fmt: skip
+    r = simulate(scenario)
+    assert r.ok
+    mean = scenario.sensors.noise.mean
+    np.testing.assert_allclose(r.xi_hat - r.xi, np.broadcast_to(mean, r.xi.shape), atol=1e-4)
+    bias = np.array([model.end_effector_pose(x + mean)[1] - model.end_effector_pose(x)[1]
+                     for x in r.xi])  # fmt: skip
+    size = np.linalg.norm(bias, axis=1)
+    assert size.min() > 0.02 and size.max() < 0.023
+    late = r.time > 2.0
+    miss = np.linalg.norm(r.ee_position - r.ee_reference + bias, axis=1)[late]
+    assert miss.max() < 3e-3  # against ≥ 20 mm of error, and 0.18 mm without the offsets
+
+
 def test_priority_law_with_the_online_hqp_planner():
     r = simulate(
         load("line", ideal_plant({"duration": 5.0, "controller": {"ee_law": "priority"}})),
