@@ -53,3 +53,25 @@ def test_task_jacobian_maps_to_euler_and_joint_rates(model, rng):
 def test_bad_shape_is_named(model):
     with pytest.raises(ValueError, match="xi: expected shape"):
         model.jacobian(np.zeros(8))
+
+
+def test_pitch_leaves_the_null_space_once_the_arm_swings(model):
+    """With the arm swung by q1, a vehicle pitch rolls the end-effector, which no
+    joint of the 3-DOF arm can undo: the pitch rate drops out of the end-effector
+    task's null space over the actuated velocities (roll fixed). At q1 = 0 the
+    end-effector roll row is lost instead (rank 5) and pitch is free. This is why
+    the line's holding optima, pitched at q1 = 0, cannot be reached online once the
+    heading and q1 turn with the path (docs/results.md, "Energy")."""
+    actuated = [0, 1, 2, 4, 5, 6, 7, 8]  # ζ without the roll rate p
+    for q1_deg, rank in ((0.0, 5), (28.0, 6)):
+        xi = np.radians([0.0, 0.0, 0.0, 0.0, -1.0, 27.0, q1_deg, -88.0, -1.0])
+        xi[:3] = 0.0
+        a = model.jacobian(xi)[:, actuated]
+        _, s, vt = np.linalg.svd(a)
+        assert int((s > 1e-9 * s[0]).sum()) == rank
+        null = vt[rank:].T  # (8, 8 - rank), body velocities
+        pitch_rate = (model.state_transform(xi)[:, actuated] @ null)[4]  # θ̇ along each
+        if rank == 5:
+            assert np.abs(pitch_rate).max() > 0.1
+        else:
+            assert np.abs(pitch_rate).max() < 1e-9
