@@ -65,7 +65,6 @@ def main() -> int:
                 flush=True,
             )
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(args.out, {"command": f"python analysis/ee_law.py --out {args.out}",
                                      "runs": rows})  # fmt: skip
     return 0

@@ -1,13 +1,13 @@
 """The HQP planner's energy tasks against proposed_c2 on a scenario (issue 6's energy target).
 
 Run: ``python analysis/energy_tasks.py [--scenario line] [--sensors ideal] [--out FILE]``.
-Each row is one
-setting of ``[planner.hqp]`` (the energy tasks of ``uvms_opt/planning/hqp.py``),
-run as proposed_hqp_qp; the energy saving is against proposed_c2 on the same
-scenario, and the tracking (IAE_pos) is reported beside it, since the target
-asks for the saving "at no worse IAE_pos". ``--sensors ideal`` runs every row,
-the reference included, with the sensors' offsets and σ at zero: what the plan
-saves when the estimate is not what decides the tracking (docs/results.md).
+Each row is one setting of ``[planner.hqp]`` (the energy tasks of
+``uvms_opt/planning/hqp.py``), run as proposed_hqp_qp; the energy saving is
+against proposed_c2 on the same scenario, and the tracking (IAE_pos) is
+reported beside it, since the target asks for the saving "at no worse IAE_pos".
+``--sensors ideal`` runs every row, the reference included, with the sensors'
+offsets and σ at zero: what the plan saves when the estimate is not what
+decides the tracking (docs/results.md).
 """
 
 import argparse
@@ -16,7 +16,7 @@ import sys
 from typing import Any
 
 from uvms_opt.io import atomic_write_json
-from uvms_opt.sim import load, metrics, simulate
+from uvms_opt.sim import ideal_plant, load, metrics, simulate
 
 SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("default (no energy task)", {}),
@@ -40,10 +40,7 @@ SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"holding_level": 1, "pitch_limit": 0.17, "holding_joint_weight": 5.0},
     ),
 )
-IDEAL_SENSORS = {
-    "sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0, "joint_mean_deg": 0.0,
-                "position_sigma": 0.0, "attitude_sigma_deg": 0.0, "joint_sigma_deg": 0.0}
-}  # fmt: skip
+IDEAL_SENSORS = {"sensors": ideal_plant()["sensors"]}  # offsets and σ at zero
 KEYS = ("iae_pos", "iae_ori", "energy", "work", "time_at_bound", "max_thrust_demand")
 
 

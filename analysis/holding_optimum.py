@@ -41,8 +41,9 @@ from uvms_opt.io import atomic_write_json
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.model.rotations import rotation_log
 from uvms_opt.model.uvms import UVMSModel
-from uvms_opt.sim import load, metrics, simulate
+from uvms_opt.sim import ideal_plant, load, metrics, simulate
 
+_IDEAL_SENSORS = ideal_plant()["sensors"]  # every offset and σ at zero
 VARIANTS = {  # label: (scenario changes, estimator)
     "shipped filter": ({}, "ekf"),
     **{f"shipped filter, model_error {me}": ({"estimator": {"model_error": me}}, "ekf")
@@ -52,16 +53,11 @@ VARIANTS = {  # label: (scenario changes, estimator)
     "every channel, model_error 0.1, disturbance_time 60 s": (
         {"estimator": {"disturbance_channels": "all", "model_error": 0.1,
                        "disturbance_time": 60.0}}, "ekf"),
-    "offsets only (σ 0)": (
-        {"sensors": {"position_sigma": 0.0, "attitude_sigma_deg": 0.0,
-                     "joint_sigma_deg": 0.0}}, "ekf"),
-    "σ only (offsets 0)": (
-        {"sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0,
-                     "joint_mean_deg": 0.0}}, "ekf"),
-    "ideal sensors": (
-        {"sensors": {"position_mean": 0.0, "attitude_mean_deg": 0.0, "joint_mean_deg": 0.0,
-                     "position_sigma": 0.0, "attitude_sigma_deg": 0.0,
-                     "joint_sigma_deg": 0.0}}, "ekf"),
+    "offsets only (σ 0)": ({"sensors": {k: v for k, v in _IDEAL_SENSORS.items()
+                                        if "sigma" in k}}, "ekf"),
+    "σ only (offsets 0)": ({"sensors": {k: v for k, v in _IDEAL_SENSORS.items()
+                                        if "mean" in k}}, "ekf"),
+    "ideal sensors": ({"sensors": _IDEAL_SENSORS}, "ekf"),
 }  # fmt: skip
 PITCH_LIMITS_DEG = (0.0, 3.0, 6.0, 10.0)
 JOINT_WEIGHTS = (1.0, 5.0, 20.0)
@@ -122,9 +118,8 @@ def run_c2(changes: dict, xi_start: np.ndarray | None, estimator: str = "ekf") -
     return {k: m[k] for k in keys} | {"mean_ee_error": mean_error.tolist(), "status": r.status}
 
 
-def offset_bias(model: UVMSModel, xi: np.ndarray) -> np.ndarray:
+def offset_bias(model: UVMSModel, xi: np.ndarray, mean: np.ndarray) -> np.ndarray:
     """p_E(ξ + mean) − p_E(ξ) (3,) [m], NED: the end-effector bias of the sensors' offsets."""
-    mean = load("line").sensors.noise.mean
     return model.end_effector_pose(xi + mean)[1] - model.end_effector_pose(xi)[1]
 
 
@@ -133,10 +128,12 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=None, help="JSON file to write")
     args = parser.parse_args()
     model = UVMSModel(load_parameters())
-    f_E = np.array([0.0, 0.0, load("line").plant.payload_net_weight])
+    line = load("line")
+    f_E = np.array([0.0, 0.0, line.plant.payload_net_weight])
+    mean = line.sensors.noise.mean
     rows = []
     base = {v: run_c2(ch, None, est) for v, (ch, est) in VARIANTS.items()}
-    bias = offset_bias(model, model.initial_state()[0]).tolist()
+    bias = offset_bias(model, model.initial_state()[0], mean).tolist()
     for v, m in base.items():
         rows.append({"start": "shipped", "variant": v, "offset_bias": bias, **m})
         print(f"shipped start, {v}: IAE_pos {m['iae_pos']:.3f} energy {m['energy']:.0f}",
@@ -152,7 +149,7 @@ def main() -> int:
                 continue
             opt = {"pitch_limit_deg": pitch, "joint_weight": wj, "xi": x.tolist(),
                    "holding_force": f.tolist(), "holding_sq": float(f @ f),
-                   "offset_bias": offset_bias(model, x).tolist()}  # fmt: skip
+                   "offset_bias": offset_bias(model, x, mean).tolist()}  # fmt: skip
             for v, (ch, est) in VARIANTS.items():
                 m = run_c2(ch, x, est)
                 saving = 100.0 * (1.0 - m["energy"] / base[v]["energy"])
@@ -167,7 +164,6 @@ def main() -> int:
                     flush=True,
                 )
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
         command = f"python analysis/holding_optimum.py --out {args.out}"
         atomic_write_json(args.out, {"command": command, "rows": rows})
     return 0
