@@ -52,7 +52,6 @@ from ..estimation.base import StateEstimate
 from ..estimation.ekf import ExtendedKalmanFilter
 from ..exceptions import ParameterError
 from ..model.integration import integrate_period
-from ..model.parameters import load_parameters
 from ..model.uvms import UVMSModel
 from ..planning.planner import COORDINATES, VELOCITIES, build_planner
 from ..sim.plant import Plant, actuation_parameters
@@ -200,7 +199,7 @@ class SampledLoop:
             )
         self.scenario = scenario
         self.dt = scenario.dt
-        nominal = actuation_parameters(load_parameters(), scenario.plant)
+        nominal = actuation_parameters(scenario.parameters, scenario.plant)
         self.model = UVMSModel(nominal)
         xi0, zeta0 = self.model.initial_state()
         # the plant's parameters draw from the run's generator first, as in the harness

@@ -24,7 +24,6 @@ from ..control.config import CONTROLLERS
 from ..estimation.ekf import typical_forces
 from ..exceptions import ParameterError
 from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ..model.parameters import load_parameters
 from ..model.uvms import UVMSModel
 from ..sim.harness import simulate
 from ..sim.plant import actuation_parameters
@@ -66,7 +65,7 @@ _IDC_CONTROLLERS = ("proposed", "idc")
 
 
 def _nominal_model(scenario: Scenario) -> UVMSModel:
-    return UVMSModel(actuation_parameters(load_parameters(), scenario.plant))
+    return UVMSModel(actuation_parameters(scenario.parameters, scenario.plant))
 
 
 def _with_T(scenario: Scenario, T: float) -> Scenario:

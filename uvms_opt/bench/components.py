@@ -59,7 +59,6 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
     from ..control import ControllerConfig, Reference, build_controller, tracking_errors
     from ..estimation import ExtendedKalmanFilter, StateEstimate, paper_noise
     from ..model import load_model
-    from ..model.parameters import load_parameters
     from ..planning import Configuration, PlannerConfig, build_planner, load_scenario
     from ..planning.hqp import HQPSettings, build_hqp_planner, solve_stack
     from ..planning.planner import integrate_configuration
@@ -186,7 +185,7 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
 
     # --- plant integration: one control period of the true plant
     scn = load("line")
-    params = actuation_parameters(load_parameters(), scn.plant)
+    params = actuation_parameters(scn.parameters, scn.plant)
     x0, z0 = model.initial_state()
     plant = Plant.from_config(params, scn.plant, scn.dt, np.random.default_rng(0), x0, z0)
     f_cmd = _cycle(list(np.ascontiguousarray(run.f_command)))

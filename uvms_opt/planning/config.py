@@ -60,6 +60,12 @@ def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:
                     "scenario", f"{name!r} is neither one of {list(SCENARIOS)} nor a file"
                 )
             text = path.read_text()
+            raw = tomllib.loads(text)
+            model = raw.get("model")
+            if isinstance(model, str) and model and not Path(model).is_absolute():
+                # a parameter file named relative to the scenario file; recorded absolute
+                raw["model"] = str((path.parent / model).resolve())
+            return raw
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("scenario", f"{name}: invalid TOML: {exc}") from exc

@@ -34,7 +34,6 @@ from ..control.config import CONTROLLERS, build_controller
 from ..estimation.base import Estimator, StateEstimate
 from ..estimation.ekf import ExtendedKalmanFilter
 from ..exceptions import ParameterError
-from ..model.parameters import load_parameters
 from ..model.rotations import rotation_log
 from ..model.uvms import UVMSModel
 from ..planning.config import PlannerConfig
@@ -168,7 +167,7 @@ def simulate(
     wall0 = _time.perf_counter()
     rng = np.random.default_rng(scenario.seed)
     dt = scenario.dt
-    nominal_params = actuation_parameters(load_parameters(), scenario.plant)
+    nominal_params = actuation_parameters(scenario.parameters, scenario.plant)
     model = UVMSModel(nominal_params)
     alloc = _allocator(allocator, model, scenario.plant.fault)
     xi0, zeta0 = model.initial_state()

@@ -18,6 +18,11 @@ it exactly. Tables:
     Measurement noise and dropout.
 ``seed``
     The seed of the one generator every random draw comes from.
+``model``
+    Optional: the path of a parameter file (the layout of
+    ``uvms_opt/data/paper_uvms.toml``) for the nominal UVMS and the plant built
+    from it; a relative path is taken from the scenario file's folder. Without
+    it, the paper's system.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from __future__ import annotations
 import copy
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +41,7 @@ from ..control.config import CONTROLLERS, ControllerConfig
 from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
+from ..model.parameters import UVMSParameters, load_parameters
 from ..planning.config import PlannerConfig, load_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..validation import choice, merge_tables, number, table
@@ -74,7 +80,7 @@ _ESTIMATOR_KEYS = {
 #: Every key a scenario table may hold (None: a value; a dict: a sub-table). A key not
 #: listed is a typo until proven otherwise, and is rejected with the accepted ones.
 _LAYOUT: dict[str, Any] = {
-    "name": None, "seed": None, "duration": None,
+    "name": None, "seed": None, "duration": None, "model": None,
     "trajectory": {"kind": None},
     "planner": {
         "variant": None, "dt": None, "K_f": None, "K_s": None, "alpha": None, "lam": None,
@@ -238,6 +244,10 @@ class Scenario:
         without its own ``[estimator.<controller>]`` sub-table.
     hqp
         The hierarchical planner's settings (``[planner.hqp]``).
+    parameters
+        The UVMS the run is built on (the file named by ``model``, else the
+        paper's system), before the ``[plant]`` table's actuation and
+        uncertainty are applied.
     estimators
         The EKF settings per controller that has its own sub-table (each
         method's estimator is tuned for its own best result, issue 5).
@@ -256,6 +266,7 @@ class Scenario:
     table: Mapping[str, Any]
     estimators: Mapping[str, EkfConfig]
     hqp: HQPSettings
+    parameters: UVMSParameters
 
     def estimator_for(self, controller: str) -> EkfConfig:
         """The EKF settings of ``controller``."""
@@ -297,7 +308,32 @@ class Scenario:
                 if name in est
             },
             hqp=settings_from_table(_optional_table(table(d, "planner"), "hqp", "planner")),
+            parameters=_parameters(d),
         )
+
+    def with_parameters(self, parameters: UVMSParameters) -> Scenario:
+        """The same scenario on another UVMS (how the Python API brings a model).
+
+        The saved record keeps the scenario's table only: a run on parameters
+        that no file holds is repeated by passing them again.
+        """
+        if not isinstance(parameters, UVMSParameters):
+            raise ParameterError(
+                "parameters", f"expected UVMSParameters, got {type(parameters).__name__}"
+            )
+        return replace(self, parameters=parameters)
+
+
+def _parameters(d: Mapping[str, Any]) -> UVMSParameters:
+    """The parameters the ``model`` key names (the paper's system without it)."""
+    if "model" not in d:
+        return load_parameters()
+    path = d["model"]
+    if not isinstance(path, str) or not path:
+        raise ParameterError("model", f"expected the path of a parameter file, got {path!r}")
+    if not Path(path).is_file():
+        raise ParameterError("model", f"{path!r} is not a file")
+    return load_parameters(path)
 
 
 def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> Scenario:
