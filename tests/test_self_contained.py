@@ -16,7 +16,6 @@ from typing import Any
 
 import pytest
 
-
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_MD = ROOT / "docs" / "model.md"
 DATA = ROOT / "uvms_opt" / "data"
@@ -113,9 +112,7 @@ def test_every_module_in_the_equation_table_defines_the_named_code() -> None:
                 _resolve(mod, name)
             except AttributeError:
                 missing.append(f"{paper}: {modules[0]}.{name}")
-    assert not missing, "the equation table names code that does not exist:\n" + "\n".join(
-        missing
-    )
+    assert not missing, "the equation table names code that does not exist:\n" + "\n".join(missing)
 
 
 def _shipped_tables() -> list[dict[str, Any]]:
@@ -156,9 +153,6 @@ def test_every_key_in_the_equation_table_is_a_key_of_the_shipped_files() -> None
     for paper, *_rest, keys_cell in _equation_table():
         for key in CODE.findall(keys_cell):
             parts = key.split(".")
-            if not any(_in_table(t, parts) for t in shipped) and not _accepted_by_the_loader(
-                parts
-            ):
+            if not any(_in_table(t, parts) for t in shipped) and not _accepted_by_the_loader(parts):
                 unknown.append(f"{paper}: {key}")
     assert not unknown, "the equation table names unknown keys:\n" + "\n".join(unknown)
-
