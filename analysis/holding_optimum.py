@@ -16,7 +16,7 @@
    noise sets how much sensor noise reaches the command, which is most of the
    energy at a given tracking), with the exact state (no estimator), with the
    plain EKF shipped before, and with a disturbance state on every channel.
-3. The sensors taken apart (SPEC §9: each measured coordinate has a constant
+3. The sensors taken apart (docs/model.md §11: each measured coordinate has a constant
    offset, the "mean", and a Gaussian σ): the shipped filter with the offsets
    only, with the σ only, and with ideal sensors. Each start also records the
    end-effector bias the offsets alone cause through the forward kinematics

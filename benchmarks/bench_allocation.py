@@ -1,4 +1,6 @@
-"""QP thruster allocation (SPEC §11): one allocation per backend, µs median, building included.
+"""QP thruster allocation (docs/model.md §13): µs per allocation and backend.
+
+One allocation per backend, the median, the building of the problem included.
 
 Run: ``python benchmarks/bench_allocation.py [--save]`` (pins itself to one core; with
 ``--save`` writes ``benchmarks/results/allocation.json`` and ``.md``). The commands

@@ -1,4 +1,4 @@
-"""One hierarchical-QP planning step (SPEC §11), building included, and its parts.
+"""One hierarchical-QP planning step (docs/model.md §13), building included, and its parts.
 
 Run: ``python benchmarks/bench_hqp.py [--save]`` (one core; ``--save`` writes
 ``benchmarks/results/hqp.json`` and ``.md``). Target (issue 6): a strict-hierarchy
