@@ -1,4 +1,4 @@
-"""The QP thruster allocation of SPEC §11 (uvms_opt/allocation/qp.py, faults.py)."""
+"""The QP thruster allocation of docs/model.md §13 (uvms_opt/allocation/qp.py, faults.py)."""
 
 import math
 

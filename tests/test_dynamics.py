@@ -1,4 +1,4 @@
-"""SPEC §12 invariants of the dynamics."""
+"""The invariants of the dynamics (docs/model.md §6)."""
 
 import numpy as np
 import pytest
@@ -108,7 +108,7 @@ def test_payload_adds_its_weight(model):
     xi, zeta = model.initial_state()
     g = heavy.bias_forces(xi, zeta) - model.bias_forces(xi, zeta)
     np.testing.assert_allclose(g[2], -9.81, atol=1e-9)  # z down: the system must push up
-    # SPEC §3: static joint-2 torque with the payload is 1.85 N·m.
+    # docs/model.md §2: static joint-2 torque with the payload is 1.85 N·m.
     assert abs(heavy.bias_forces(xi, zeta)[7]) == pytest.approx(1.85, abs=0.01)
 
 

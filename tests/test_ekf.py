@@ -15,7 +15,7 @@ from uvms_opt.exceptions import DimensionError, ParameterError
 from uvms_opt.model.integration import rk4_step
 from uvms_opt.model.rotations import rzyx
 
-DT = 0.02  # control and estimation period [s] (SPEC §9)
+DT = 0.02  # control and estimation period [s] (docs/model.md §11)
 SUBSTEPS = 4  # plant RK4 steps per period
 STEPS = 400  # 8 s
 SETTLE = 50  # steps left out of the RMS (the filter's transient from P0)

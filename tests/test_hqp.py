@@ -1,4 +1,4 @@
-"""The hierarchical QP planner (SPEC §11): closed-form equivalence, strict priority,
+"""The hierarchical QP planner (docs/model.md §8, §13): closed-form equivalence, strict priority,
 cross-checks (cvxpy, every installed backend), relaxation, hard constraints."""
 
 import numpy as np

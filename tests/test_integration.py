@@ -1,4 +1,4 @@
-"""The compiled plant integration over one control period (SPEC §9, §12)."""
+"""The compiled plant integration over one control period (docs/model.md §4, §6, §11)."""
 
 import dataclasses
 import itertools
@@ -179,7 +179,7 @@ def test_rk4_converges_at_fourth_order(model, rng):
 
 
 def test_energy_conserved_without_dissipation(model, rng):
-    # SPEC §12, through the period integration at 4 substeps per 20 ms.
+    # docs/model.md §6, through the period integration at 4 substeps per 20 ms.
     conservative = model.with_options(damping=False, lift=False, restoring=False)
     xi, zeta = random_state(rng)
     zeta *= 0.5

@@ -8,13 +8,13 @@ from uvms_opt.model.rotations import rotation_log
 def test_initial_end_effector_position(model):
     xi, _ = model.initial_state()
     pose = model.forward_kinematics(xi)
-    # SPEC §3: link 3 hangs straight down, the end-effector at (0.85, 0, 0.76) m in {B}.
+    # docs/model.md §2: link 3 hangs straight down, the end-effector at (0.85, 0, 0.76) m in {B}.
     np.testing.assert_allclose(pose[:3, 3], [0.85, 0.0, 0.76], atol=1e-3)
     np.testing.assert_allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-12)
 
 
 def test_joint1_turns_about_minus_z_body(model):
-    # SPEC §3 mount: R_0^B = Rx(180°), joint 1 turns about −z_B.
+    # docs/model.md §2, mount: R_0^B = Rx(180°), joint 1 turns about −z_B.
     xi, _ = model.initial_state()
     poses = model.frame_poses(xi)
     np.testing.assert_allclose(poses[1][:3, 2], [0.0, 0.0, -1.0], atol=1e-12)

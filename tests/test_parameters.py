@@ -20,7 +20,7 @@ def raw():
 def test_paper_values_loaded():
     p = uvms_opt.load_parameters()
     assert p.vehicle.mass == 78.2
-    assert p.vehicle.drag.Y_vv == -234.6  # SPEC §2 reading of the printed -2346
+    assert p.vehicle.drag.Y_vv == -234.6  # docs/model.md §2: the printed -2346 read
     np.testing.assert_allclose(p.vehicle.r_g, [0, 0, 0.02])
     assert p.manipulator.n_joints == 3
     assert p.manipulator.joints[1].alpha == pytest.approx(math.pi / 2)

@@ -1,4 +1,4 @@
-"""The paper's planner (SPEC §6): tracking, null-space properties, rejected readings."""
+"""The paper's planner (docs/model.md §8): tracking, null-space properties, rejected readings."""
 
 import dataclasses
 
@@ -84,7 +84,7 @@ def test_at_q1_zero_the_roll_free_jacobian_loses_one_rank(model):
 
 
 def test_implicit_self_motion_term_is_needed(model, plans):
-    # SPEC §6: ζ from the previous step inside (7) is a delayed loop that diverges.
+    # docs/model.md §8: ζ from the previous step inside (7) is a delayed loop that diverges.
     _, explicit = plan(model, "line", variant="c1_explicit")
     assert explicit.status == "diverged"
     assert explicit.time[-1] < 5.0
@@ -124,7 +124,7 @@ def test_identity_mount_makes_the_circle_coordination_inconsistent(model, plans)
 
 
 def test_w_inverse_reading_stays_selectable(model, plans):
-    # SPEC §6 expects the printed matrix used as W^{-1} to diverge; here it does not
+    # A first prototype's plans diverged with W^{-1} (docs/model.md §8); here they do not
     # (docs/model.md, "Motion-distribution matrix"): it makes the arm move more.
     _, inverse = plan(model, "line", w_reading="inverse")
     _, weight = plans[("line", "c1")]

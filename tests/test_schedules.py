@@ -1,4 +1,4 @@
-"""Properties of α(t) of (8) as read in SPEC §6."""
+"""Properties of α(t) of (8) as read in docs/model.md §8."""
 
 import dataclasses
 import math
@@ -14,7 +14,7 @@ CIRCLE = AlphaSchedule(lam=0.3, t_s=45.0)  # Table 5, circle
 SCHEDULES = {"line": LINE, "circle": CIRCLE, "steep": AlphaSchedule(2.0, 5.0)}
 
 
-def test_reading_of_spec():
+def test_smooth_step_reading():
     for t in (0.0, 3.0, 14.9):
         assert LINE(t) == pytest.approx(1 - 0.5 * math.exp(0.3 * (t - 15.0)), abs=1e-15)
     for t in (15.1, 20.0, 60.0):

@@ -1,4 +1,4 @@
-"""The simulation harness, results, metrics and saved runs (issue 5, SPEC §9–10).
+"""The simulation harness, results, metrics and saved runs (issue 5, docs/model.md §11–12).
 
 Runs are shared through module-scoped fixtures; wherever the full 30 s line is
 not needed, a 5 s run (``duration`` override) stands in for it.
@@ -103,7 +103,7 @@ def test_random_uncertainty_run_is_reproducible(short_run):
     assert metrics(a)["iae_pos"] != metrics(short_run)["iae_pos"]  # not the "plus" plant
 
 
-# --- the plant's step (SPEC §9) -------------------------------------------------------
+# --- the plant's step (docs/model.md §11) ----------------------------------------------
 
 
 def test_halving_the_plant_step_changes_no_metric_by_1_percent(line_run):
@@ -125,7 +125,7 @@ def test_halving_the_plant_step_changes_no_metric_by_1_percent(line_run):
 def test_ideal_plant_error_comes_from_the_unactuated_roll(ideal_run, model):
     """With the plant equal to the nominal model and exact measurements, the estimator,
     the IDC and the fuzzy term have nothing to do; what is left is the roll the
-    plant must take, which the roll-free plan (SPEC §6) does not know about."""
+    plant must take, which the roll-free plan (docs/model.md §8) does not know about."""
     r = ideal_run
     assert r.ok
     assert np.abs(r.delta_true).max() < 1e-9  # true plant == nominal model
@@ -168,7 +168,7 @@ def test_ideal_plant_tracks_within_1mm(scenario):
 
 
 def test_sensor_offsets_move_the_true_end_effector_by_their_kinematic_bias(model):
-    """The sensors' constant offsets (SPEC §9's means) cannot be observed: the EKF's
+    """The sensors' constant offsets (docs/model.md §11's means) cannot be observed: the EKF's
     estimate is the true state plus the offsets, the controller puts the *estimated*
     end-effector on the path, and the true one sits at minus the offsets' bias through
     the forward kinematics, ``p_E(ξ + mean) − p_E(ξ)`` — 20–22 mm along the whole line,
@@ -363,7 +363,7 @@ def test_repeat_from_the_saved_json(tmp_path):
     assert reproducible(metrics(again)) == reproducible(rec["metrics"])
 
 
-# --- metrics (SPEC §10) on a hand-made result -----------------------------------------
+# --- metrics (docs/model.md §12) on a hand-made result --------------------------------
 
 
 def _hand_made(n: int = 101, dt: float = 0.01) -> SimulationResult:

@@ -1,4 +1,4 @@
-"""Properties of the end-effector references (SPEC §6)."""
+"""Properties of the end-effector references (docs/model.md §11)."""
 
 import dataclasses
 import math
@@ -18,7 +18,7 @@ from uvms_opt.planning.trajectories import (
     paper_line,
 )
 
-P0 = np.array([0.85, 0.0, 0.76])  # the model's initial end-effector position (SPEC §3)
+P0 = np.array([0.85, 0.0, 0.76])  # the model's initial end-effector position (docs/model.md §2)
 R0 = np.array(
     [
         [0.0, -1.0, 0.0],
