@@ -2,13 +2,10 @@
 
 ``M(ξ) ζ̇ + C(ξ,ζ) ζ + D(ξ,ζ) ζ + g(ξ) = τ`` is built from the bodies
 b ∈ {vehicle, link 1..n}, each with a 6×6 rigid inertia ``I_rb[b]`` and added
-mass ``I_a[b]`` at its frame origin (SPEC §5):
+mass ``I_a[b]`` at its frame origin (the body equations: docs/model.md §4):
 
-* :func:`inverse_dynamics` — recursive Newton–Euler in body coordinates. Per
-  body, with twist V and its body-coordinate derivative A,
-  ``F_b = I_rb A + V ×* (I_rb V) + I_a (A − A_c) + V_r ×* (I_a V_r)
-  − F_hydro(V_r) − F_restoring``, V_r = V − V_c the twist relative to the
-  current, A_c the current's acceleration seen in the body frame.
+* :func:`inverse_dynamics` — recursive Newton–Euler in body coordinates, the
+  hydrodynamic terms on each body's twist relative to the current.
 * :func:`mass_matrix` — composite rigid-body algorithm on ``I_rb + I_a``.
 * :func:`forward_dynamics` — ``ζ̇ = M^{-1} (τ − n)`` with n the inverse
   dynamics at ζ̇ = 0, solved by Cholesky.
@@ -18,11 +15,8 @@ weight (positive) or buoyancy (negative) acting along NED z at a point of the
 body. ``link_hydro`` rows are ``(length, diameter, C_d, C_x)`` of links 1..n.
 
 The kernels take the model's packed arrays as flat arguments, and so do the
-kernels of :mod:`.integration` and the EKF that call them, although one
-NamedTuple would be shorter to write: numba's dispatcher unboxes array
-arguments in C but a tuple of arrays through Python, which measured 5.2 → 9.4 µs
-per forward-dynamics call and 2.3 → 6.2 µs per mass matrix (tried,
-``python benchmarks/bench_model.py``).
+kernels of :mod:`.integration` and the EKF that call them (why not one
+NamedTuple: docs/model.md §7).
 """
 
 from __future__ import annotations

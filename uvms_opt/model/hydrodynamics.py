@@ -1,4 +1,4 @@
-"""Hydrodynamic wrenches on the vehicle and on the links (SPEC §2–3).
+"""Hydrodynamic wrenches on the vehicle and on the links (docs/model.md §4).
 
 All take the body's twist relative to the local current, ``V_r = [v_r; ω]`` in
 the body frame, and return the wrench ``[f; m]`` [N, N·m] acting *on* the body
@@ -35,7 +35,7 @@ def vehicle_damping(nu_r: np.ndarray, quadratic: np.ndarray, lift: np.ndarray) -
 
     ``quadratic`` and ``lift`` are the (6, 6) coefficient matrices of
     :mod:`uvms_opt.model.vehicle`; lift scales with the relative surge speed u_r
-    (Prestero 2001), SPEC §2.
+    (Prestero 2001), docs/model.md §2.
     """
     out = np.empty(6)
     vehicle_damping_into(nu_r, quadratic, lift, out)

@@ -6,13 +6,13 @@ step with the generalized force and the current held or evaluated at the
 stage times.
 
 :func:`integrate_period` integrates the true plant over one control period
-(SPEC §9) in one compiled kernel: the state ``(ξ, ζ, T)`` adds the delivered
+(docs/model.md §11) in one compiled kernel: the state ``(ξ, ζ, T)`` adds the delivered
 thruster forces T (5,) and their first-order lag, the command F_td,cmd is held
 (zero-order hold) and saturated, and the current is evaluated at every stage
 time from its :meth:`~uvms_opt.model.currents.CurrentModel.coefficients`.
 A current without coefficients (None) is integrated by a Python RK4 of the
-same equations, with the same result to rounding but two to three times
-slower (every stage goes through Python).
+same equations, with the same result to rounding but slower (every stage
+goes through Python; docs/model.md §7).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Bodies are numbered 0 (vehicle, frame {B}) and 1..n (links, D-H frames); the
 end-effector frame {E} is fixed to body n. ``xi = [η1, η2, q]`` and
-``zeta = [ν1, ν2, q̇]`` as in SPEC §1.
+``zeta = [ν1, ν2, q̇]`` as in docs/model.md §1.
 
 Frame data used by the kernels:
 

@@ -1,4 +1,4 @@
-"""The manipulator's links as cylinders: rigid inertia, added mass (SPEC §3).
+"""The manipulator's links as cylinders: rigid inertia, added mass (docs/model.md §4).
 
 Link k is a uniform solid cylinder of length l and diameter d from the origin
 of frame k along +x_k. Inertias are returned as 6×6 spatial inertias at the
@@ -37,7 +37,7 @@ def link_added_mass(link: LinkParameters, rho: float) -> np.ndarray:
     """Added mass (6, 6) at the frame origin.
 
     ``diag(0.1ρV, ρV, ρV, 0, ρVl²/12, ρVl²/12)`` about the link's middle, moved
-    to the origin; V = π r² l (SPEC §3).
+    to the origin; V = π r² l (docs/model.md §4).
     """
     mv = rho * link_volume(link)
     l2 = link.length**2

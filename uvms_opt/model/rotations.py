@@ -219,7 +219,7 @@ def attitude_error(r: np.ndarray, r_d: np.ndarray) -> np.ndarray:
     q_e is the quaternion of R R_dᵀ (the rotation that takes R_d to R, in the
     parent frame), taken with w ≥ 0. For small errors this equals the rotation
     vector log(R R_dᵀ); the factor 2 makes a gain mean the same on attitude as
-    on position (SPEC §7). Shape (3,).
+    on position (docs/model.md §1). Shape (3,).
     """
     q = quaternion_from_rotation(r @ r_d.T)
     out = np.empty(3)

@@ -3,7 +3,7 @@
 ``τ = B F_td`` with ``F_td = [T (5); τ_m (n)]`` and
 ``B = blockdiag(B_v, I_n)`` ((6+n) × (5+n)); roll is not actuated (row 3 of
 B_v is zero, the "5-DOF" vehicle). Delivered thrust follows the saturated
-command through a first-order lag with efficiency (SPEC §9); joint torques
+command through a first-order lag with efficiency (docs/model.md §4, §11); joint torques
 are delivered as saturated.
 """
 

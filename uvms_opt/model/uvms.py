@@ -150,7 +150,7 @@ def _current(nu_c: object | None, name: str) -> np.ndarray:
 
 
 class UVMSModel:
-    """Kinematics and dynamics of a vehicle-manipulator system (SPEC §1–5).
+    """Kinematics and dynamics of a vehicle-manipulator system (docs/model.md §1–4).
 
     State ``xi = [η1 (3), η2 (3, ZYX Euler), q (n)]`` and velocity
     ``zeta = [ν1, ν2 (body frame), q̇]``, both of size 6 + n. Currents are

@@ -3,7 +3,7 @@
 Force convention: the hydrodynamic force on the right-hand side is
 ``D_quadratic @ (|ν_r| ∘ ν_r) + u_r · D_lift @ ν_r`` with the raw (mostly
 negative) coefficients of Table A1 in the matrix positions of Appendix A, so
-the damping term of (3) on the left-hand side is its negative (SPEC §2).
+the damping term of (3) on the left-hand side is its negative (docs/model.md §4).
 """
 
 from __future__ import annotations

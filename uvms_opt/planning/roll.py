@@ -1,12 +1,12 @@
 r"""The roll a configuration will take: the unactuated roll's static equilibrium.
 
 Roll is not actuated (B_v has a zero roll row), so the plan cannot ask for roll
-motion; SPEC §6 plans with the roll held at 0. But when the arm swings out of
-the vehicle's plane of symmetry (q1 ≠ 0), the arm's weight in water puts a
-roll moment on the vehicle that only the restoring moment balances: the
-vehicle rolls, and the end-effector moves with it. :class:`StaticRoll` gives
-the planner that roll, so the other eight coordinates place the end-effector
-on its path *at the roll the vehicle will actually take*:
+motion; the closed-form resolvers plan with the roll held at 0 (docs/model.md
+§8). But when the arm swings out of the vehicle's plane of symmetry (q1 ≠ 0),
+the arm's weight in water puts a roll moment on the vehicle that only the
+restoring moment balances: the vehicle rolls, and the end-effector moves with
+it. :class:`StaticRoll` gives the planner that roll, so the other eight
+coordinates place the end-effector on its path *at the roll the vehicle will actually take*:
 
 .. math::
 

@@ -1,6 +1,6 @@
-r"""The weight α(t) of (8) that fades the −α K_ζ ζ term of (7) out (SPEC §6).
+r"""The weight α(t) of (8) that fades the −α K_ζ ζ term of (7) out (docs/model.md §8).
 
-As read in SPEC §6, α is a smooth step from ≈ 1 down to 0 centred at t_s:
+As read in docs/model.md §8, α is a smooth step from ≈ 1 down to 0 centred at t_s:
 
 .. math::
 
@@ -47,7 +47,7 @@ def _check(lam: Any, t_s: Any) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class AlphaSchedule:
-    """α(t) of (8) as read in SPEC §6: a smooth step from ≈ 1 to 0 centred at t_s.
+    """α(t) of (8) as read in docs/model.md §8: a smooth step from ≈ 1 to 0 centred at t_s.
 
     Parameters
     ----------
