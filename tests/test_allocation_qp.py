@@ -405,7 +405,7 @@ def test_solver_failure_falls_back_and_says_so(
 
 def test_native_daqp_failure_is_reported(th: ThrusterModel, rng: np.random.Generator) -> None:
     alloc = QPAllocator(th)
-    alloc._model.settings = {"iter_limit": 0}
+    alloc._daqp.model.settings = {"iter_limit": 0}
     u = _saturating(th, rng)
     res = alloc.allocate(u)
     assert res.status == "failed: daqp: iteration limit"

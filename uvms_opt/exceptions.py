@@ -7,6 +7,7 @@ Subclasses derive from the built-in exception whose meaning matches, so
 from __future__ import annotations
 
 __all__ = [
+    "ArgumentTypeError",
     "ConfigError",
     "DimensionError",
     "ParameterError",
@@ -34,6 +35,10 @@ class ParameterError(UvmsError, ValueError):
         self.field = field
         self.message = message
         super().__init__(f"{field}: {message}")
+
+
+class ArgumentTypeError(ParameterError, TypeError):
+    """An argument is of the wrong type (``except TypeError`` catches it too)."""
 
 
 class ConfigError(ParameterError):

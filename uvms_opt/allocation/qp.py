@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from ctypes import c_int
 from typing import Any
 
 import numpy as np
@@ -33,6 +32,7 @@ from scipy import sparse
 
 from ..exceptions import DimensionError, ParameterError
 from ..model.thrusters import ThrusterModel
+from ..qp.daqp_native import DaqpBoxModel
 from ..qp.solve import DEFAULT_BACKEND, check_backend, solve
 from .base import AllocationResult, Allocator
 from .faults import Fault, FaultMask
@@ -43,16 +43,6 @@ __all__ = ["QPAllocator"]
 #: (warm-started solves reported SOLVED with wrong multipliers, QP_BACKENDS.md);
 #: quadprog, clarabel and piqp ignore a warm start, HiGHS warns about it.
 _WARM_STARTED = frozenset({"daqp", "osqp", "scs"})
-
-#: daqp exit flags that are not "optimal" (daqp documentation, "parameters").
-_DAQP_FLAGS = {
-    -1: "infeasible",
-    -2: "failed: daqp: cycling",
-    -3: "failed: daqp: unbounded",
-    -4: "failed: daqp: iteration limit",
-    -5: "failed: daqp: nonconvex",
-    -6: "failed: daqp: overdetermined initial active set",
-}
 
 
 def _vector(name: str, value: npt.ArrayLike, size: int) -> np.ndarray:
@@ -284,9 +274,9 @@ class QPAllocator(Allocator):
         self._prev: np.ndarray | None = None
         self._warm: np.ndarray | None = None
         self.fast_path = bool(fast_path) and self.backend == "daqp"
-        self._model: Any = None
+        self._daqp: DaqpBoxModel | None = None
         if self.fast_path:
-            self._setup_daqp()
+            self._daqp = DaqpBoxModel(self.P, self.lower, self.upper)
         self.set_faults(fault)
 
     # --- configuration
@@ -313,12 +303,13 @@ class QPAllocator(Allocator):
         ----------
         faults
             A :class:`FaultMask` or faults. :meth:`allocate` with ``t`` applies
-            those started by ``t``; without ``t``, all of them.
+            those started by ``t``; without ``t`` only if none has a start
+            time (else :class:`~uvms_opt.exceptions.ParameterError`, field ``t``).
         """
         mask = FaultMask.of(faults)
         mask.check(self.thrusters.n_inputs)
         self._faults = mask
-        self._stuck = mask.stuck(self.thrusters.n_inputs) if len(mask) else None
+        self._stuck = mask.stuck(self.thrusters.n_inputs, math.inf) if len(mask) else None
 
     @property
     def faults(self) -> FaultMask:
@@ -344,7 +335,7 @@ class QPAllocator(Allocator):
             self._prev = prev
         self._warm = None
         if self.fast_path:
-            self._setup_daqp()
+            self._daqp = DaqpBoxModel(self.P, self.lower, self.upper)
 
     # --- the problem
 
@@ -368,7 +359,7 @@ class QPAllocator(Allocator):
         stuck = self._stuck
         if stuck is None:
             return lb, ub, False
-        if t is not None:
+        if t is not None or self._faults.timed:  # timed faults without t: ParameterError
             stuck = self._faults.stuck(th.n_inputs, t)
         mask, values = stuck
         if not mask.any():
@@ -387,7 +378,7 @@ class QPAllocator(Allocator):
             Generalized-force command (6+n,) [N, N·m]; the roll component is
             not part of the problem.
         t
-            Time [s] for the faults; None: every fault.
+            Time [s] for the faults; None only without timed faults.
         """
         u = self._check(u_c)
         lb, ub = self.bounds(t)
@@ -430,8 +421,12 @@ class QPAllocator(Allocator):
             return self._fallback(
                 u, lb, ub, f"infeasible: actuator(s) {which} stuck outside their range"
             )
-        if self.fast_path:
-            x, status = self._solve_daqp(u, lb, ub)
+        if self._daqp is not None:
+            np.dot(self._Q, u, out=self._daqp.f)
+            if lb is self.lower and ub is self.upper:
+                x, status = self._daqp.solve()
+            else:
+                x, status = self._daqp.solve(lb, ub)
         else:
             warm = self._warm if self.backend in _WARM_STARTED else None
             res = solve(
@@ -463,44 +458,9 @@ class QPAllocator(Allocator):
         f_td = np.clip(raw, lo, hi)
         self._prev = f_td
         self._warm = None
-        if self.fast_path:
-            self._setup_daqp()  # drop the working set of a failed solve
+        if self.fast_path:  # drop the working set of a failed solve
+            self._daqp = DaqpBoxModel(self.P, self.lower, self.upper)
         tau = th.B @ f_td
         residual = (u - tau) * th.actuated
         saturated = (f_td <= lo) | (f_td >= hi)
         return AllocationResult(f_td, tau, residual, saturated, status)
-
-    # --- the native daqp path
-
-    def _setup_daqp(self) -> None:
-        import daqp
-
-        n = self.thrusters.n_inputs
-        # daqp keeps references to these arrays and re-reads them on update():
-        # they are owned here and only ever written in place.
-        self._f = np.zeros(n)
-        self._bu = self.upper.copy()
-        self._bl = self.lower.copy()
-        self._model = daqp.Model()
-        flag, _ = self._model.setup(
-            self.P, self._f, np.zeros((0, n)), self._bu, self._bl, np.zeros(n, dtype=c_int)
-        )
-        self._daqp_box_is_range = True
-        if flag < 0:  # P is positive definite by construction
-            raise ParameterError("weights", f"daqp could not set up the problem (flag {flag})")
-
-    def _solve_daqp(
-        self, u: np.ndarray, lb: np.ndarray, ub: np.ndarray
-    ) -> tuple[np.ndarray | None, str]:
-        np.dot(self._Q, u, out=self._f)
-        if lb is self.lower and ub is self.upper and self._daqp_box_is_range:
-            self._model.update(f=self._f)  # the box in the buffers is unchanged
-        else:
-            self._bu[:] = ub
-            self._bl[:] = lb
-            self._model.update(f=self._f, bupper=self._bu, blower=self._bl)
-            self._daqp_box_is_range = lb is self.lower and ub is self.upper
-        x, _, flag, _ = self._model.solve()
-        if flag <= 0:
-            return None, _DAQP_FLAGS.get(flag, f"failed: daqp exit flag {flag}")
-        return x, "optimal"

@@ -1,19 +1,21 @@
 """DAQP through its own API: the same :class:`qpsolvers.Problem`, less overhead.
 
-Through qpsolvers a small dense QP costs about 14 µs with daqp, of which the
-solver itself takes 3–5 µs (`../shared/QP_BACKENDS.md`); a strict hierarchy
-solves two or three such problems per planning period, so the hierarchical
-planner's default path calls ``daqp.solve`` directly on the problem it built.
-:func:`solve_daqp` returns the same :class:`~.solve.QPResult` as
-:func:`~.solve.solve` (``tests/test_hqp.py`` checks both agree). A reused
-``daqp.Model`` was measured slower than ``daqp.solve`` on these sizes (6.7 µs
-against 4.1 µs for 8 variables), and the problem sizes change between levels,
-so none is kept.
+A strict hierarchy solves two or three small dense QPs per planning period,
+so the hierarchical planner's default path calls ``daqp.solve`` directly on
+the problem it built (the overhead of going through qpsolvers is measured in
+``docs/benchmarks.md``). :func:`solve_daqp` returns the same
+:class:`~.solve.QPResult` as :func:`~.solve.solve` (``tests/test_hqp.py``
+checks both agree). The problem sizes change between levels, so no
+``daqp.Model`` is kept. The thruster allocation's box QP keeps its size and
+Hessian: :class:`DaqpBoxModel` holds one ``daqp.Model`` and updates its data in
+place (the native path of :class:`~uvms_opt.allocation.QPAllocator`).
+:data:`DAQP_EXIT_FLAGS` and :func:`daqp_status` name daqp's exit flags for both.
 """
 
 from __future__ import annotations
 
 import time
+from ctypes import c_int
 from functools import lru_cache
 
 import daqp
@@ -21,15 +23,16 @@ import numpy as np
 import qpsolvers
 from numba import njit
 
-from .solve import QPResult
+from ..exceptions import ParameterError
+from .solve import QPResult, check_problem
 
-__all__ = ["solve_daqp"]
+__all__ = ["DAQP_EXIT_FLAGS", "DaqpBoxModel", "daqp_status", "solve_daqp"]
 
 _INF = 1e30  # daqp's "no bound"
 _EMPTY = np.zeros(0)
 _PRIMAL_TOL = 1e-9  # daqp's default 1e-6 leaves the bounds' rows violated by up to 1e-6
 
-_EXITFLAGS = {
+DAQP_EXIT_FLAGS: dict[int, str] = {
     -1: "infeasible",
     -2: "failed: daqp: cycling detected",
     -3: "failed: daqp: unbounded",
@@ -37,6 +40,13 @@ _EXITFLAGS = {
     -5: "failed: daqp: non-convex problem",
     -6: "failed: daqp: overdetermined initial active set",
 }
+"""The :class:`~.solve.QPResult` status of each of daqp's failing exit flags (≤ 0;
+1 and 2, optimal and soft-optimal, are successes); daqp documentation, "parameters"."""
+
+
+def daqp_status(flag: int) -> str:
+    """The status of daqp exit flag ``flag`` ≤ 0 (:data:`DAQP_EXIT_FLAGS`; unknown flags named)."""
+    return DAQP_EXIT_FLAGS.get(flag, f"failed: daqp exit flag {flag}")
 
 
 @njit(cache=True)
@@ -96,10 +106,18 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
     -------
     QPResult
         As :func:`uvms_opt.qp.solve` (backend ``"daqp"``).
+
+    Raises
+    ------
+    ParameterError
+        ``problem.A`` given.
+    ArgumentTypeError, DimensionError
+        A malformed problem (:func:`~.solve.check_problem`), detected when daqp
+        fails on it: the problems of the hot path are not checked beforehand.
     """
     t0 = time.perf_counter()
     if problem.A is not None:
-        return QPResult(None, "failed: solve_daqp takes no equality constraints", "daqp", 0.0)
+        raise ParameterError("problem.A", "solve_daqp takes no equality constraints")
     n = problem.q.shape[0]
     G = problem.G if problem.G is not None else np.zeros((0, n))
     h = problem.h if problem.h is not None else _EMPTY
@@ -115,12 +133,13 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
         x, _, flag, _ = daqp.solve(
             problem.P, problem.q, G, bupper, blower, sense, primal_tol=_PRIMAL_TOL
         )
-    except Exception as exc:  # reported, never raised (as uvms_opt.qp.solve)
+    except Exception as exc:  # the solver's failure is reported (as uvms_opt.qp.solve)
+        check_problem(problem, tolerance=tolerance)  # ... unless the problem is malformed
         return QPResult(None, f"failed: {type(exc).__name__}: {exc}", "daqp", _since(t0))
     elapsed = _since(t0)
     if flag <= 0:
-        status = _EXITFLAGS.get(flag, f"failed: daqp exitflag {flag}")
-        return QPResult(None, status, "daqp", elapsed)
+        check_problem(problem, tolerance=tolerance)
+        return QPResult(None, daqp_status(flag), "daqp", elapsed)
     viol = _violation(x, lb, ub, G, h)
     if not viol <= tolerance:
         return QPResult(x, "infeasible", "daqp", elapsed, viol)
@@ -129,3 +148,73 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
 
 def _since(t0: float) -> float:
     return time.perf_counter() - t0
+
+
+class DaqpBoxModel:
+    """A reused ``daqp.Model`` of ``min ½xᵀPx + fᵀx`` s.t. ``lb ≤ x ≤ ub``, P constant.
+
+    Set up once; each :meth:`solve` updates the data in place (the box only
+    when it changes), which keeps daqp's working set from the previous solve.
+
+    Parameters
+    ----------
+    P
+        The Hessian (n, n), symmetric positive definite.
+    lower, upper
+        The default box (n,), used by :meth:`solve` without a box.
+
+    Attributes
+    ----------
+    f
+        The linear term (n,): write it in place, then call :meth:`solve` (daqp
+        keeps a reference to this buffer and re-reads it on every update).
+    model
+        The ``daqp.Model`` (its ``settings`` may be changed).
+
+    Raises
+    ------
+    ParameterError
+        daqp cannot set the problem up (``P`` not positive definite).
+    """
+
+    def __init__(self, P: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        n = P.shape[0]
+        self._lower = np.array(lower, dtype=float)
+        self._upper = np.array(upper, dtype=float)
+        # daqp keeps references to these buffers and re-reads them on update():
+        # they are owned here and only ever written in place.
+        self.f = np.zeros(n)
+        self._bu = self._upper.copy()
+        self._bl = self._lower.copy()
+        self._box_is_default = True
+        self.model = daqp.Model()
+        flag, _ = self.model.setup(
+            P, self.f, np.zeros((0, n)), self._bu, self._bl, np.zeros(n, dtype=c_int)
+        )
+        if flag < 0:
+            raise ParameterError("P", f"daqp could not set up the problem (flag {flag})")
+
+    def solve(
+        self, lb: np.ndarray | None = None, ub: np.ndarray | None = None
+    ) -> tuple[np.ndarray | None, str]:
+        """(x (n,), ``"optimal"``) or (None, :func:`daqp_status`) for the current ``f``.
+
+        Parameters
+        ----------
+        lb, ub
+            The box (n,) of this solve; None: the default box.
+        """
+        if lb is None or ub is None:
+            if self._box_is_default:
+                self.model.update(f=self.f)  # the box in the buffers is unchanged
+                x, _, flag, _ = self.model.solve()
+                return (x, "optimal") if flag > 0 else (None, daqp_status(flag))
+            lb, ub = self._lower, self._upper
+            self._box_is_default = True
+        else:
+            self._box_is_default = False
+        self._bu[:] = ub
+        self._bl[:] = lb
+        self.model.update(f=self.f, bupper=self._bu, blower=self._bl)
+        x, _, flag, _ = self.model.solve()
+        return (x, "optimal") if flag > 0 else (None, daqp_status(flag))

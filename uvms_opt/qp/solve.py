@@ -3,29 +3,40 @@
 Every QP of the library (the hierarchical planner's levels, the thruster
 allocation) is built as a :class:`qpsolvers.Problem` apart from being solved
 (so benchmarks and tests solve the very problems the library builds) and solved
-by :func:`solve` with a backend chosen by name. A backend that is not installed
-raises :class:`~uvms_opt.exceptions.SolverNotAvailable` naming those that are;
-a solve that fails or finds the problem infeasible is *reported* in the
-:class:`QPResult` (``status``), never raised and never silently replaced.
+by :func:`solve` with a backend chosen by name. A caller's error raises, naming
+the argument: a backend that is not installed
+(:class:`~uvms_opt.exceptions.SolverNotAvailable`, naming those that are), a
+problem or warm start of inconsistent shapes or types, options the backend
+does not take (:func:`check_problem`). A solve that fails or finds the
+problem infeasible is *reported* in the :class:`QPResult` (``status``), never
+raised and never silently replaced.
 """
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import qpsolvers
 
-from ..exceptions import SolverNotAvailable
+from ..exceptions import ArgumentTypeError, DimensionError, ParameterError, SolverNotAvailable
 
-__all__ = ["DEFAULT_BACKEND", "QPResult", "available_backends", "check_backend", "solve"]
+__all__ = [
+    "DEFAULT_BACKEND",
+    "QPResult",
+    "available_backends",
+    "check_backend",
+    "check_problem",
+    "solve",
+]
 
 DEFAULT_BACKEND = "daqp"
 """The default backend: exact (active set, 1e-14) and the fastest on the library's
-small dense problems on this machine kind (`../shared/QP_BACKENDS.md`,
-``benchmarks/bench_qp.py``)."""
+small dense problems (``docs/benchmarks.md``, ``benchmarks/bench_qp.py``)."""
 
 #: Install hints for the backends the library knows.
 _HINTS = {
@@ -38,7 +49,7 @@ _HINTS = {
     "highs": "pip install 'uvms-opt[backends]'",
 }
 
-# Backend options that make the backends agree to their tolerances (SPEC §11).
+# Backend options that make the backends agree to their tolerances (docs/benchmarks.md).
 _OPTIONS: dict[str, dict[str, Any]] = {
     "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 20000},
     "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
@@ -97,6 +108,93 @@ class QPResult:
         return self.status == "optimal"
 
 
+def _shape(value: Any, name: str) -> tuple[int, ...]:
+    """The shape of an array argument (dense or scipy sparse), or a type error naming it."""
+    shape = getattr(value, "shape", None)
+    if not isinstance(shape, tuple):
+        raise ArgumentTypeError(
+            name, f"expected a numpy array or scipy sparse matrix, got {type(value).__name__}"
+        )
+    return shape
+
+
+def _check_pair(problem: qpsolvers.Problem, matrix: str, vector: str, n: int) -> None:
+    """``problem.<matrix>`` (k, n) and ``problem.<vector>`` (k,), both given or neither."""
+    a, b = getattr(problem, matrix), getattr(problem, vector)
+    if (a is None) != (b is None):
+        given, missing = (matrix, vector) if b is None else (vector, matrix)
+        raise ParameterError(f"problem.{missing}", f"missing while problem.{given} is given")
+    if a is None:
+        return
+    shape_a = _shape(a, f"problem.{matrix}")
+    if len(shape_a) != 2 or shape_a[1] != n:
+        raise DimensionError(f"problem.{matrix}", (shape_a[0] if shape_a else 0, n), shape_a)
+    shape_b = _shape(b, f"problem.{vector}")
+    if shape_b != (shape_a[0],):
+        raise DimensionError(f"problem.{vector}", (shape_a[0],), shape_b)
+
+
+def check_problem(
+    problem: qpsolvers.Problem,
+    initvals: np.ndarray | None = None,
+    tolerance: float = 1e-6,
+    options: Mapping[str, Any] | None = None,
+) -> int:
+    """Check the arguments of :func:`solve`; the number of variables n.
+
+    Parameters
+    ----------
+    problem
+        A :class:`qpsolvers.Problem`: P (n, n), q (n,), G (m, n) with h (m,),
+        A (p, n) with b (p,), lb and ub (n,), each pair given together.
+    initvals
+        None or a warm start (n,).
+    tolerance
+        Finite and > 0.
+    options
+        None or a mapping of backend options.
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``problem`` is not a :class:`qpsolvers.Problem`, an array field is not
+        an array, ``options`` is not a mapping (a :class:`TypeError`).
+    DimensionError
+        A field or ``initvals`` of the wrong shape (the field is named, e.g.
+        ``problem.G``).
+    ParameterError
+        Half of a pair given, or ``tolerance`` not finite and > 0.
+    """
+    if not isinstance(problem, qpsolvers.Problem):
+        raise ArgumentTypeError(
+            "problem", f"expected a qpsolvers.Problem, got {type(problem).__name__}"
+        )
+    shape_q = _shape(problem.q, "problem.q")
+    if len(shape_q) != 1:
+        raise DimensionError("problem.q", (shape_q[0] if shape_q else 0,), shape_q)
+    n = shape_q[0]
+    shape_p = _shape(problem.P, "problem.P")
+    if shape_p != (n, n):
+        raise DimensionError("problem.P", (n, n), shape_p)
+    _check_pair(problem, "G", "h", n)
+    _check_pair(problem, "A", "b", n)
+    for name in ("lb", "ub"):
+        value = getattr(problem, name)
+        if value is not None and _shape(value, f"problem.{name}") != (n,):
+            raise DimensionError(f"problem.{name}", (n,), _shape(value, f"problem.{name}"))
+    if initvals is not None and _shape(initvals, "initvals") != (n,):
+        raise DimensionError("initvals", (n,), _shape(initvals, "initvals"))
+    if isinstance(tolerance, bool) or not isinstance(tolerance, int | float):
+        raise ArgumentTypeError("tolerance", f"expected a number > 0, got {tolerance!r}")
+    if not (math.isfinite(tolerance) and tolerance > 0.0):
+        raise ParameterError("tolerance", f"must be finite and > 0, got {tolerance}")
+    if options is not None and not isinstance(options, Mapping):
+        raise ArgumentTypeError(
+            "options", f"expected a mapping of backend options, got {type(options).__name__}"
+        )
+    return n
+
+
 def _violation(problem: qpsolvers.Problem, x: np.ndarray) -> float:
     v = 0.0
     if problem.G is not None and problem.h is not None:
@@ -117,7 +215,7 @@ def solve(
     tolerance: float = 1e-6,
     options: dict[str, Any] | None = None,
 ) -> QPResult:
-    """Solve ``problem`` with ``backend``; failures are in the result's ``status``.
+    """Solve ``problem`` with ``backend``; the solver's failures are in the result's ``status``.
 
     Parameters
     ----------
@@ -132,12 +230,29 @@ def solve(
         in the constraints' units).
     options
         Backend options, over the library's defaults for that backend.
+
+    Raises
+    ------
+    SolverNotAvailable
+        ``backend`` is not installed.
+    ArgumentTypeError, DimensionError, ParameterError
+        The caller's error (:func:`check_problem`), or ``options`` that the
+        backend does not take (``options``).
     """
     check_backend(backend)
+    check_problem(problem, initvals, tolerance, options)
     t0 = time.perf_counter()
     opts = {**_OPTIONS.get(backend, {}), **(options or {})}
     try:
         sol = qpsolvers.solve_problem(problem, solver=backend, initvals=initvals, **opts)
+    except TypeError as exc:
+        # The problem and the warm start are checked above: a TypeError is the backend
+        # refusing an option (an unknown keyword, a value of the wrong type).
+        if options:
+            raise ArgumentTypeError(
+                "options", f"backend {backend!r} does not take {dict(options)!r}: {exc}"
+            ) from exc
+        raise
     except Exception as exc:  # a backend's failure is a reported outcome, not an exception
         return QPResult(None, f"failed: {type(exc).__name__}: {exc}", backend, _elapsed(t0))
     elapsed = _elapsed(t0)
