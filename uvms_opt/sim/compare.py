@@ -1,8 +1,10 @@
 """The paper's comparison (Table 6): several methods on the line and the circle.
 
 :func:`compare` runs each method of :data:`PAPER_METHODS` on each scenario
-and returns the ``comparison.json`` structure of issue 5; :func:`markdown`
-renders it beside the paper's claimed percentages (SPEC §10).
+and returns the ``comparison.json`` structure; :func:`markdown` renders it
+beside the paper's claims (the reductions of its §5, :data:`PAPER_CLAIMS`, and
+the actuator bounds, :data:`PAPER_BOUNDS`) for the scenarios the paper ran,
+"—" for the others. The metrics are those of ``docs/model.md`` §9.
 """
 
 from __future__ import annotations
@@ -15,7 +17,15 @@ from .metrics import METRIC_UNITS, metrics
 from .result import SimulationResult
 from .scenario import Scenario
 
-__all__ = ["PAPER_CLAIMS", "PAPER_METHODS", "Method", "compare", "markdown", "parse_method"]
+__all__ = [
+    "PAPER_BOUNDS",
+    "PAPER_CLAIMS",
+    "PAPER_METHODS",
+    "Method",
+    "compare",
+    "markdown",
+    "parse_method",
+]
 
 Method = tuple[str, str, str]
 """(controller, planner, allocator)."""
@@ -25,14 +35,18 @@ PAPER_METHODS: tuple[str, ...] = (
 )  # fmt: skip
 """The paper's three methods, the proposed law without its fuzzy term (ablation), and the
 optimization recast: QP allocation under the closed-form plan, and the online HQP planner
-with QP allocation (SPEC §11)."""
+with QP allocation (``docs/model.md`` §8)."""
 
 PAPER_CLAIMS: dict[str, dict[str, float]] = {
     "line": {"energy_c1_vs_c2": 48.0, "iae_pos_vs_hinf": 57.7, "iae_ori_vs_hinf": 24.4},
     "circle": {"energy_c1_vs_c2": 6.0, "iae_pos_vs_hinf": 65.6, "iae_ori_vs_hinf": 36.5},
 }
-"""The paper's claimed reductions [%] (SPEC §10): c1 against c2 energy; proposed c1
-against H∞-EKF c1 position and orientation error integrals."""
+"""The paper's claimed reductions [%] per scenario it ran: c1 against c2 energy; proposed
+c1 against H∞-EKF c1 position and orientation error integrals."""
+
+PAPER_BOUNDS: dict[str, tuple[float, float]] = {"line": (60.0, 3.0), "circle": (60.0, 3.0)}
+"""Per scenario the paper ran, the bounds (thrust [N], joint torque [N·m]) within which
+it states the proposed c1's actuators stay."""
 
 _METRICS = (
     "iae_pos", "iae_ori", "energy", "work", "max_thrust", "max_torque",
@@ -94,12 +108,20 @@ def compare(
             entry["status"][name] = res.status if res.ok else f"{res.status}: {res.message}"
             if keep is not None:
                 keep(res)
-        entry["findings"] = _findings(entry["methods"], PAPER_CLAIMS.get(sc.name, {}))
+        bounds = (sc.plant.max_thrust, sc.plant.max_torque)
+        entry["findings"] = _findings(entry["methods"], sc.name, bounds)
         out["scenarios"][sc.name] = entry
     return out
 
 
-def _findings(methods: dict[str, dict[str, float]], claims: dict[str, float]) -> dict[str, Any]:
+def _findings(
+    methods: dict[str, dict[str, float]], scenario: str, bounds: tuple[float, float]
+) -> dict[str, Any]:
+    """The reductions measured, the paper's claims for ``scenario`` and the bounds' finding.
+
+    ``bounds`` are the scenario's own (thrust [N], torque [N·m]); the paper's
+    within-bounds claim applies only to a scenario it ran, at the bounds it ran.
+    """
     f: dict[str, Any] = {}
     if "proposed_c1" in methods and "proposed_c2" in methods:
         f["energy_c1_vs_c2"] = _reduction(
@@ -120,19 +142,26 @@ def _findings(methods: dict[str, dict[str, float]], claims: dict[str, float]) ->
         f["energy_hqp_vs_c2"] = _reduction(
             methods["proposed_hqp_qp"]["energy"], methods["proposed_c2"]["energy"]
         )
+    max_thrust, max_torque = bounds
     if "proposed_c1" in methods:
         p = methods["proposed_c1"]
         # delivered forces are clipped by construction: the claim is about the demand B⁺u_c
         f["proposed_c1_within_bounds"] = bool(
-            p["max_thrust_demand"] <= 60.0 and p["max_torque_demand"] <= 3.0
+            p["max_thrust_demand"] <= max_thrust and p["max_torque_demand"] <= max_torque
         )
-    return {"measured_reduction_pct": f, "paper_claim_pct": claims}
+    paper_ran = PAPER_BOUNDS.get(scenario) == (max_thrust, max_torque)
+    return {
+        "measured_reduction_pct": f,
+        "paper_claim_pct": PAPER_CLAIMS.get(scenario, {}),
+        "bounds": {"max_thrust": max_thrust, "max_torque": max_torque},
+        "paper_claim_within_bounds": True if paper_ran else None,
+    }
 
 
 def markdown(comparison: dict[str, Any]) -> str:
     """The comparison as Markdown tables, with the paper's claims beside the measurements."""
     units = comparison["units"]
-    lines = ["# Comparison (SPEC §10)", ""]
+    lines = ["# Comparison", ""]
     for name, entry in comparison["scenarios"].items():
         lines += [f"## {name}", ""]
         head = "| method | " + " | ".join(f"{k} [{units[k]}]" for k in _METRICS) + " | status |"
@@ -161,9 +190,11 @@ def markdown(comparison: dict[str, Any]) -> str:
                 lines.append(f"| {label} | {f['measured_reduction_pct'][key]:.1f} | {ptxt} |")
         if "proposed_c1_within_bounds" in f["measured_reduction_pct"]:
             ok = f["measured_reduction_pct"]["proposed_c1_within_bounds"]
+            b = f["bounds"]
+            paper = {True: "yes", False: "no", None: "—"}[f["paper_claim_within_bounds"]]
             lines.append(
-                f"| proposed_c1's demand B⁺u_c within ±60 N / ±3 N·m | {'yes' if ok else 'no'} "
-                "| yes |"
+                f"| proposed_c1's demand B⁺u_c within ±{b['max_thrust']:g} N / "
+                f"±{b['max_torque']:g} N·m | {'yes' if ok else 'no'} | {paper} |"
             )
         lines.append("")
     return "\n".join(lines)
