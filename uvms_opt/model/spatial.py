@@ -14,7 +14,7 @@ from numba import njit
 
 from .rotations import skew
 
-__all__ = ["motion_transform", "spatial_inertia_at", "transform_inertia"]
+__all__ = ["motion_transform", "spatial_inertia_at"]
 
 
 # ---------------------------------------------------------------- small kernels
@@ -35,15 +35,6 @@ def mv3(r: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.empty(3)
     for i in range(3):
         out[i] = r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2]
-    return out
-
-
-@njit(cache=True, inline="always")
-def mtv3(r: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rᵀ v for R (3, 3), v (3,)."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = r[0, i] * v[0] + r[1, i] * v[1] + r[2, i] * v[2]
     return out
 
 
@@ -246,12 +237,6 @@ def motion_transform(r: np.ndarray, p: np.ndarray) -> np.ndarray:
     x[3:, 3:] = rt
     x[:3, 3:] = -mm3(rt, skew(p))
     return x
-
-
-@njit(cache=True)
-def transform_inertia(inertia: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Xᵀ I X: a child's spatial inertia (6, 6) expressed in the parent frame."""
-    return x.T @ inertia @ x
 
 
 def spatial_inertia_at(inertia_c: np.ndarray, r: np.ndarray) -> np.ndarray:
