@@ -156,3 +156,18 @@ def test_every_key_in_the_equation_table_is_a_key_of_the_shipped_files() -> None
             if not any(_in_table(t, parts) for t in shipped) and not _accepted_by_the_loader(parts):
                 unknown.append(f"{paper}: {key}")
     assert not unknown, "the equation table names unknown keys:\n" + "\n".join(unknown)
+
+
+def test_every_test_the_docs_name_exists() -> None:
+    """The docs say where a property is tested: each named test is defined there."""
+    defined: dict[str, set[str]] = {}
+    for f in sorted((ROOT / "tests").glob("test_*.py")):
+        defined[f.name] = set(re.findall(r"^\s*def (test_\w+)", f.read_text("utf-8"), re.M))
+    everywhere = set().union(*defined.values())
+    missing = []
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        text = doc.read_text(encoding="utf-8")
+        for file, name in re.findall(r"`(?:tests/(test_\w+\.py)::)?(test_\w+)`", text):
+            if name not in (defined.get(file, set()) if file else everywhere):
+                missing.append(f"{doc.name}: {file + '::' if file else ''}{name}")
+    assert not missing, "the docs name tests that do not exist:\n" + "\n".join(missing)
