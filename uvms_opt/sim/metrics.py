@@ -1,4 +1,4 @@
-"""The metrics of SPEC §10 from a recorded run.
+"""The metrics of a recorded run (docs/model.md §12: the paper's Table 6 and Figure 9).
 
 Integrals are trapezoidal over the control-period samples. Tracking uses the
 *true* end-effector pose; energy the *delivered* actuator forces.
@@ -35,7 +35,7 @@ METRIC_UNITS = {
 
 
 def metrics(result: SimulationResult) -> dict[str, Any]:
-    """SPEC §10's metrics of ``result`` (JSON-ready floats, units in :data:`METRIC_UNITS`).
+    """The metrics (docs/model.md §12) of ``result`` (JSON-ready floats, units in :data:`METRIC_UNITS`).
 
     ``iae_pos = ∫||p_E − p_Ed|| dt``, ``iae_ori = ∫||log(R_Edᵀ R_E)|| dt``,
     ``energy = ∫ F_tdᵀ F_td dt`` (delivered), ``work = ∫ Σ|τ_i ζ_i| dt`` with

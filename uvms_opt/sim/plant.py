@@ -1,4 +1,4 @@
-"""The true plant of a run (SPEC §9): what the controller's nominal model does not know.
+"""The true plant of a run (docs/model.md §11): what the controller's nominal model does not know.
 
 Perturbed inertia and hydrodynamics, the payload at the end-effector, the
 ocean current, thruster lag and efficiency and the actuator bounds, integrated
