@@ -35,7 +35,7 @@ METRIC_UNITS = {
 
 
 def metrics(result: SimulationResult) -> dict[str, Any]:
-    """The metrics (docs/model.md §12) of ``result`` (JSON-ready floats, units in :data:`METRIC_UNITS`).
+    """The metrics of ``result`` (docs/model.md §12; JSON-ready, units in :data:`METRIC_UNITS`).
 
     ``iae_pos = ∫||p_E − p_Ed|| dt``, ``iae_ori = ∫||log(R_Edᵀ R_E)|| dt``,
     ``energy = ∫ F_tdᵀ F_td dt`` (delivered), ``work = ∫ Σ|τ_i ζ_i| dt`` with
