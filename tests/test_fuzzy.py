@@ -1,4 +1,4 @@
-"""Tests of uvms_opt.control.fuzzy: the Table-1 Mamdani system and the compensator (30)."""
+"""Tests of uvms_opt.control.mamdani and .fuzzy: the Table-1 system and the compensator (30)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from uvms_opt.control.fuzzy import (
     RULE_TABLE,
     TABLE2_PAIRS,
     FuzzyCompensator,
-    _centroid_of_cuts,
     mamdani_centroid,
     mamdani_centroids,
 )
+from uvms_opt.control.mamdani import _centroid_of_cuts
 from uvms_opt.exceptions import DimensionError, ParameterError, UvmsError
 
 # Table 1 as printed (rows |e_i| ZE..PB, columns |e_j| ZE..PB), independent of the module.
@@ -400,11 +400,81 @@ def test_bad_parameters_name_the_field(kw: dict[str, object], field: str) -> Non
     assert isinstance(info.value, UvmsError) and isinstance(info.value, ValueError)
 
 
-@pytest.mark.parametrize("field", ["rho_max", "scales", "epsilon"])
+@pytest.mark.parametrize("field", ["scales", "epsilon"])
 def test_bad_shapes_name_the_argument(field: str) -> None:
     with pytest.raises(DimensionError) as info:
         make_comp(**{field: np.ones(8)})
     assert info.value.name == field and info.value.expected == (9,)
+    # the size is rho_max's
+    with pytest.raises(DimensionError) as info:
+        make_comp(rho_max=np.ones(8), pairs=[(0, 5)])
+    assert info.value.name == "scales" and info.value.expected == (8,)
+    with pytest.raises(ParameterError, match="rho_max"):
+        make_comp(rho_max=np.ones((9, 1)))
+    with pytest.raises(ParameterError, match="rho_max"):
+        make_comp(rho_max=np.ones(5))
+
+
+# ------------------------------------------------------------------ another arm
+
+
+def test_table2_pairs_are_the_default_for_the_papers_nine_coordinates() -> None:
+    default = make_comp()
+    explicit = make_comp(pairs=list(TABLE2_PAIRS))
+    assert default.pairs == TABLE2_PAIRS == explicit.pairs and default.n_dof == 9
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        e = rng.normal(size=9) * 0.4
+        np.testing.assert_array_equal(default.gains(e), explicit.gains(e))
+
+
+def test_a_compensator_for_a_two_joint_arm() -> None:
+    # 6 + 2 coordinates: the vehicle pairs of Table 2, the joints paired with each other
+    pairs = [(0, 5), (1, 5), (2, 4), (4, 2), (5, 1), (6, 7), (7, 6)]
+    eps = np.r_[0.1, -0.2, 0.3, 0.0, 0.4, -0.5, 0.6, -0.7]
+    with pytest.raises(ParameterError) as info:
+        FuzzyCompensator(np.ones(8), np.full(8, 0.3), eps)  # Table 2 is for 9 coordinates
+    assert info.value.field == "pairs" and "8 coordinates" in str(info.value)
+    comp = FuzzyCompensator(np.linspace(0.5, 1.2, 8), np.full(8, 0.3), eps, pairs=pairs)
+    assert comp.n_dof == 8 and comp.pairs == tuple(pairs)
+    rng = np.random.default_rng(13)
+    for _ in range(20):
+        e = rng.normal(size=8) * 0.3
+        rho = comp.gains(e)
+        x = comp.normalized_inputs(e)
+        assert rho.shape == (8,) and rho[3] == 0.0
+        for i, j in pairs:
+            assert rho[i] == pytest.approx(comp.rho_max[i] * mamdani_centroid(x[i], x[j]))
+        delta_hat = rng.normal(size=8)
+        np.testing.assert_allclose(comp.compensation(e, delta_hat), rho * delta_hat + eps)
+    disc = FuzzyCompensator(
+        np.linspace(0.5, 1.2, 8), np.full(8, 0.3), eps, discretization=1000, pairs=pairs
+    )
+    np.testing.assert_allclose(disc.gains(e), comp.gains(e), atol=5e-3)
+    with pytest.raises(DimensionError) as dim:
+        comp.gains(np.zeros(9))
+    assert dim.value.expected == (8,)
+    assert "pairs=" in repr(comp)
+
+
+@pytest.mark.parametrize(
+    "pairs",
+    [
+        [],  # none
+        [(0, 9)],  # j out of range
+        [(-1, 2)],  # i out of range
+        [(0, 5), (0, 4)],  # ρ_1 twice
+        [(3, 4)],  # roll
+        [(2, 2)],  # e_i with itself
+        [(0.0, 5.0)],  # not integers
+        [(0, 5, 1)],  # not pairs
+        "x",
+    ],
+)
+def test_bad_pairs_are_named(pairs: object) -> None:
+    with pytest.raises(ParameterError) as info:
+        make_comp(pairs=pairs)
+    assert info.value.field == "pairs"
 
 
 def test_bad_call_arguments() -> None:
