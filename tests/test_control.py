@@ -231,6 +231,19 @@ def test_gains_validation() -> None:
         TrackingGains.make(K_P, K_V, np.ones(6), "constant", ee_law="priority")
 
 
+def test_gains_take_their_size_from_the_vectors() -> None:
+    # 6 + 2 joints: no size assumed; a scalar broadcasts to the vector's size or to n_dof
+    g = TrackingGains.make(np.full(8, 4.0), 4.0, np.ones(6))
+    assert g.k1.shape == g.k2.shape == (8,)
+    np.testing.assert_array_equal(g.k2, np.full(8, 4.0))
+    assert TrackingGains.from_bandwidth(np.full(10, 2.0), np.ones(6)).k1.shape == (10,)
+    assert TrackingGains.make(4.0, 4.0, np.ones(6), n_dof=12).k2.shape == (12,)
+    with pytest.raises(ParameterError, match=r"controller\.k1: scalar k1 and k2 need n_dof"):
+        TrackingGains.make(4.0, 4.0, np.ones(6))
+    with pytest.raises(DimensionError, match=r"controller\.k2"):
+        TrackingGains.make(np.ones(8), np.ones(9), np.ones(6))
+
+
 # ------------------------------------------------------- the end-effector position with priority
 
 

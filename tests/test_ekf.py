@@ -359,19 +359,23 @@ def test_disturbance_channels_estimate_only_their_channels(model):
     table = {"prediction": "rk4", "model_error": 0.1, "disturbance_time": 5.0,
              "sigma_floor": 1e-4, "zeta_sigma": 0.1, "augment": True,
              "disturbance_channels": ["z", "theta", "q1", "q2", "q3"]}  # fmt: skip
-    cfg = EkfConfig.from_table(table)
+    cfg = EkfConfig.from_table(table, 9)
     assert cfg.disturbance_channels == (2, 4, 6, 7, 8)
     ekf = cfg.build(model, DT, paper_noise().sigma ** 2, True, xis[0])
     d_hat = np.array([ekf.step(xis[k + 1], taus[k]).disturbance for k in range(steps)])
     np.testing.assert_array_equal(d_hat[:, [0, 1, 3, 5]], 0.0)
     err = np.abs(d_hat[-50:].mean(axis=0) - external)
     assert err[2] < 0.05 and err[7] < 0.01, err
-    assert (
-        EkfConfig.from_table({**table, "disturbance_channels": "all"}).disturbance_channels is None
-    )
+    every = EkfConfig.from_table({**table, "disturbance_channels": "all"}, 9)
+    assert every.disturbance_channels is None
+    # names follow the model's joint count: a 2-joint arm has q1, q2 and no q3
+    two = EkfConfig.from_table({**table, "disturbance_channels": ["z", "q2"]}, 8)
+    assert two.disturbance_channels == (2, 7)
+    with pytest.raises(ParameterError, match=r"'q1', 'q2'\]"):
+        EkfConfig.from_table(table, 8)
     for bad in (["z", "z"], ["yaw"], [], "some"):
         with pytest.raises(ParameterError, match=r"estimator\.disturbance_channels"):
-            EkfConfig.from_table({**table, "disturbance_channels": bad})
+            EkfConfig.from_table({**table, "disturbance_channels": bad}, 9)
     # the filter itself takes indices: 2(6+n) + k states
     assert ekf.n_states == 18 + 5
     for bad_idx in ([2, 2], [9], [], [0.5]):

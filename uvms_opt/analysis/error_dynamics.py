@@ -55,8 +55,8 @@ import numpy as np
 
 from ..control.tracking import TrackingController, TrackingGains
 from ..exceptions import DimensionError
+from ..model.coordinates import coordinate_names
 from ..model.uvms import UVMSModel
-from ..planning.planner import COORDINATES
 
 __all__ = [
     "ChannelLoop",
@@ -141,7 +141,7 @@ def error_dynamics(model: UVMSModel, gains: TrackingGains, xi: np.ndarray) -> Er
     B = np.zeros((2 * m, m))
     B[m:] = M_inv
     C = np.hstack([np.eye(m), np.zeros((m, m))])
-    names = list(COORDINATES) if m == len(COORDINATES) else [f"c{i}" for i in range(m)]
+    names = coordinate_names(model.n_joints)
     sys = ct.ss(
         A, B, C, np.zeros((m, m)),
         inputs=[f"e_delta_{c}" for c in names], outputs=[f"e_{c}" for c in names],
@@ -261,11 +261,7 @@ def channel_loops(
     if T is not None:
         g_f = ct.tf([1.0], [float(T), 1.0])
         thruster_actuator = ct.minreal(lag / (1 + g_f * (lag - 1)), verbose=False)
-    names = (
-        COORDINATES
-        if model.n_dof == len(COORDINATES)
-        else tuple(f"c{i}" for i in range(model.n_dof))
-    )
+    names = coordinate_names(model.n_joints)
     out = []
     for i in np.flatnonzero(th.actuated):
         act = thruster_actuator if i < 6 else ct.tf([1.0], [1.0])

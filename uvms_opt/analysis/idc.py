@@ -58,7 +58,7 @@ import numpy as np
 import scipy.optimize
 
 from ..exceptions import DimensionError, ParameterError
-from ..planning.planner import COORDINATES
+from ..model.coordinates import coordinate_names
 from ..sim.result import SimulationResult
 
 __all__ = [
@@ -352,7 +352,7 @@ def residual_comparison(
         raise DimensionError("delta_signal", measured.shape, signal.shape)
     predicted = predicted_residual(T, dt, result.time, signal)
     m = measured.shape[1]
-    names = COORDINATES if m == len(COORDINATES) else tuple(f"c{i}" for i in range(m))
+    names = coordinate_names(m - 6)
     noise = np.zeros(m) if rms_noise is None else np.asarray(rms_noise, dtype=float)
     return ResidualComparison(
         T=float(T), estimator=estimator, channels=tuple(names), time=result.time.copy(),

@@ -125,10 +125,21 @@ class TrackingGains:
         k2: object,
         k_E: object,
         ee_scaling: str = "operational",
-        n_dof: int = 9,
+        n_dof: int | None = None,
         ee_law: str = "term",
     ) -> TrackingGains:
-        """Validated gains (scalars broadcast); field names as in the scenario file."""
+        """Validated gains; field names as in the scenario file.
+
+        ``n_dof`` (6 + n) is the size of k1 and k2; None: that of whichever is
+        a vector (a scalar is broadcast to it).
+        """
+        if n_dof is None:
+            sizes = [np.size(k) for k in (k1, k2) if np.ndim(k) == 1]
+            if not sizes:
+                raise ParameterError(
+                    "controller.k1", "scalar k1 and k2 need n_dof (6 + n_joints) to broadcast"
+                )
+            n_dof = int(sizes[0])
         for field, value, accepted in (
             ("ee_scaling", ee_scaling, ("operational", "constant")),
             ("ee_law", ee_law, EE_LAWS),

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..model.coordinates import coordinate_names
 from ..model.uvms import UVMSModel
-from ..planning.planner import COORDINATES
 from ..validation import choice, flag, number
 from .ekf import ExtendedKalmanFilter, default_initial_covariance, default_process_noise
 
@@ -19,7 +19,7 @@ __all__ = ["EkfConfig"]
 
 def _channel_indices(value: Any, n_dof: int, path: str) -> tuple[int, ...] | None:
     """``"all"`` (None) or a list of coordinate names as indices."""
-    names = COORDINATES[:n_dof]
+    names = coordinate_names(n_dof - 6)
     if value == "all":
         return None
     if (
@@ -75,8 +75,8 @@ class EkfConfig:
     disturbance_channels: tuple[int, ...] | None = None
 
     @classmethod
-    def from_table(cls, d: Mapping[str, Any], n_dof: int = 9) -> EkfConfig:
-        """Validated from the ``[estimator]`` table."""
+    def from_table(cls, d: Mapping[str, Any], n_dof: int) -> EkfConfig:
+        """Validated from the ``[estimator]`` table, for ``n_dof`` = 6 + n coordinates."""
         p = "estimator"
         return cls(
             prediction=choice(d, "prediction", ("rk4", "euler"), p),

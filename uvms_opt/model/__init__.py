@@ -1,5 +1,6 @@
 """The physical model of the UVMS: parameters, kinematics, dynamics, actuation, currents."""
 
+from .coordinates import actuator_names, coordinate_names, velocity_names
 from .currents import ConstantCurrent, CurrentModel, NoCurrent, SinusoidalCurrent, paper_current
 from .integration import PeriodResult, integrate_period
 from .parameters import UVMSParameters, load_parameters
@@ -16,9 +17,12 @@ __all__ = [
     "ThrusterModel",
     "UVMSModel",
     "UVMSParameters",
+    "actuator_names",
+    "coordinate_names",
     "integrate_period",
     "load_model",
     "load_parameters",
     "paper_current",
     "thruster_matrix",
+    "velocity_names",
 ]

@@ -7,11 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ..planning.planner import COORDINATES, VELOCITIES
+from ..model.coordinates import actuator_names, coordinate_names, velocity_names
 
 __all__ = ["SimulationResult", "allocate_result"]
-
-_ACTUATORS = ("T1", "T2", "T3", "T4", "T5", "tau_m1", "tau_m2", "tau_m3")
 
 
 @dataclass(eq=False)
@@ -121,17 +119,16 @@ class SimulationResult:
     def columns(self) -> dict[str, np.ndarray]:
         """Every time series as a named 1-D column (``xi.x``, ``f_delivered.T1``, …)."""
         n_dof = self.xi.shape[1]
-        names = {
-            6 + 3: (COORDINATES, VELOCITIES),
-        }.get(n_dof, (tuple(f"c{i}" for i in range(n_dof)),) * 2)
-        coords, vels = names
+        n_joints = n_dof - 6
+        coords, vels = coordinate_names(n_joints), velocity_names(n_joints)
+        actuators = actuator_names(self.f_command.shape[1] - n_joints, n_joints)
         cols: dict[str, np.ndarray] = {"t": self.time}
         groups: list[tuple[str, tuple[str, ...]]] = [
             ("xi", coords), ("zeta", vels), ("xi_hat", coords), ("zeta_hat", vels),
             ("measurement", coords), ("xi_d", coords), ("zeta_d", vels), ("e", coords),
             ("u", coords), ("u_c", coords), ("delta_hat", coords), ("delta_true", coords),
-            ("tau_applied", coords), ("tau_delivered", coords), ("f_command", _ACTUATORS),
-            ("f_demand", _ACTUATORS), ("f_delivered", _ACTUATORS), ("saturated", _ACTUATORS),
+            ("tau_applied", coords), ("tau_delivered", coords), ("f_command", actuators),
+            ("f_demand", actuators), ("f_delivered", actuators), ("saturated", actuators),
             ("e_E", ("x", "y", "z", "rx", "ry", "rz")),
             ("ee_position", ("x", "y", "z")), ("ee_reference", ("x", "y", "z")),
         ]  # fmt: skip
