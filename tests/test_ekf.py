@@ -114,7 +114,7 @@ def test_jacobian_matches_central_differences_of_f(model, rng, augmented):
     # to ~1e-9. 1e-5 of the row's largest entry leaves a 20× margin and would still
     # catch any wrong term (a missing M^{-1} ∂(M ζ̇)/∂q is ~1e-1 of the row).
     ekf = ExtendedKalmanFilter(model, DT, augment_disturbance=augmented)
-    scale = typical_forces()
+    scale = typical_forces(model.n_joints)
     for _ in range(8):
         xi, zeta = random_state(rng)
         tau = rng.normal(size=9) * scale
@@ -287,7 +287,7 @@ def test_reset_restarts_with_p0_and_d0(model, run):
 
 def test_euler_prediction_is_the_printed_step(model, rng):
     xi, zeta = random_state(rng)
-    tau = rng.normal(size=9) * typical_forces()
+    tau = rng.normal(size=9) * typical_forces(3)
     ekf = ExtendedKalmanFilter(model, DT, xi0=xi, zeta0=zeta, prediction="euler")
     x = ekf.state
     ekf.predict(tau)
