@@ -238,6 +238,7 @@ def test_gains_take_their_size_from_the_vectors() -> None:
     np.testing.assert_array_equal(g.k2, np.full(8, 4.0))
     assert TrackingGains.from_bandwidth(np.full(10, 2.0), np.ones(6)).k1.shape == (10,)
     assert TrackingGains.make(4.0, 4.0, np.ones(6), n_dof=12).k2.shape == (12,)
+    assert TrackingGains.make([4.0] * 7, np.array(4.0), np.ones(6)).k2.shape == (7,)
     with pytest.raises(ParameterError, match=r"controller\.k1: scalar k1 and k2 need n_dof"):
         TrackingGains.make(4.0, 4.0, np.ones(6))
     with pytest.raises(DimensionError, match=r"controller\.k2"):

@@ -134,7 +134,11 @@ class TrackingGains:
         a vector (a scalar is broadcast to it).
         """
         if n_dof is None:
-            sizes = [np.size(k) for k in (k1, k2) if np.ndim(k) == 1]
+            sizes = [
+                len(k)
+                for k in (k1, k2)
+                if isinstance(k, list | tuple) or (isinstance(k, np.ndarray) and k.ndim > 0)
+            ]
             if not sizes:
                 raise ParameterError(
                     "controller.k1", "scalar k1 and k2 need n_dof (6 + n_joints) to broadcast"
