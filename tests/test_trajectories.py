@@ -12,6 +12,7 @@ from uvms_opt.planning.trajectories import (
     HalfSineProfile,
     HelixPath,
     LinePath,
+    Path,
     PolylinePath,
     Trajectory,
     paper_circle,
@@ -446,3 +447,346 @@ def test_line_direction_is_normalized():
     path = LinePath([0, 0, 0], [0, 3, 4])
     np.testing.assert_allclose(path.direction, [0, 0.6, 0.8])
     np.testing.assert_allclose(path.point(5.0), [0, 3, 4])
+
+
+# --------------------------------------------------------------------------- the package's names
+_OLD_NAMES = (
+    "CirclePath", "HalfSineProfile", "HelixPath", "LinePath", "Path", "PathComponents",
+    "PathPoint", "PolylinePath", "ProfileSamples", "ProfileState", "SpeedProfile",
+    "Trajectory", "TrajectoryPoint", "TrajectorySamples", "paper_circle", "paper_line",
+)  # fmt: skip
+
+
+def test_every_former_name_is_still_importable():
+    import uvms_opt.planning as planning
+    import uvms_opt.planning.trajectories as traj
+
+    for name in _OLD_NAMES:
+        assert name in traj.__all__ and getattr(traj, name) is not None, name
+    for name in ("CirclePath", "HalfSineProfile", "HelixPath", "LinePath", "PolylinePath",
+                 "Trajectory", "paper_circle", "paper_line", "TRAJECTORY_KINDS",
+                 "TrajectorySource", "Path"):  # fmt: skip
+        assert getattr(planning, name) is getattr(traj, name), name
+
+
+def test_package_modules_stay_small():
+    from pathlib import Path as FilePath
+
+    import uvms_opt.planning.trajectories as traj
+
+    for module in FilePath(traj.__file__).parent.glob("*.py"):
+        assert len(module.read_text().splitlines()) <= 500, module.name
+
+
+# --------------------------------------------------------------------------- the [trajectory] table
+def _arrays(traj: Trajectory, times: np.ndarray) -> list[np.ndarray]:
+    s = traj.evaluate_many(times)
+    return [s.time, s.arc_length, s.position, np.asarray(s.rotation), s.velocity, s.acceleration]
+
+
+@pytest.mark.parametrize("kind,paper", [("line", paper_line), ("circle", paper_circle)])
+def test_paper_kinds_from_a_table_are_the_paper_references_bit_for_bit(kind, paper):
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    built = trajectory_source({"kind": kind}).build(P0, R0)
+    ref = paper(P0, R0)
+    times = np.arange(0.0, ref.duration + 2.0, 0.02)
+    for a, b in zip(_arrays(built, times), _arrays(ref, times), strict=True):
+        np.testing.assert_array_equal(a, b)
+    for t in (0.0, 3.3, 17.0, ref.duration):
+        x, y = built.evaluate(t), ref.evaluate(t)
+        for a, b in zip(x, y, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_the_paper_kinds_take_their_keys():
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    line = trajectory_source(
+        {
+            "kind": "line",
+            "direction": [0, 3, 4],
+            "length": 2.0,
+            "accel_time": 1.0,
+            "cruise_time": 2.0,
+            "decel_time": 1.0,
+        }
+    ).build(P0, R0)
+    np.testing.assert_allclose(line.end_position - P0, [0.0, 1.2, 1.6], atol=1e-12)
+    assert line.duration == pytest.approx(4.0) and line.profile.cruise_speed == pytest.approx(2 / 3)
+    circle = trajectory_source(
+        {"kind": "circle", "radius": 0.5, "tangent": [0, 1, 0], "normal": [0, 0, 2]}
+    ).build(P0, R0)
+    assert isinstance(circle.path, CirclePath)
+    np.testing.assert_allclose(circle.path.center, P0 + np.array([0, 0, 0.5]), atol=1e-15)
+    # default speed: one turn during the paper's 30 s cruise
+    assert circle.profile.cruise_speed == pytest.approx(math.pi * 1.0 / 30.0, rel=1e-15)
+
+
+def test_helix_from_a_table():
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    table = {"kind": "helix", "radius": 0.4, "pitch": -0.3, "accel_time": 2.0,
+             "cruise_time": 4.0, "decel_time": 2.0, "cruise_speed": 0.25}  # fmt: skip
+    traj = trajectory_source(table).build(P0, R0)
+    path = traj.path
+    assert isinstance(path, HelixPath)
+    assert path.radius == 0.4 and path.pitch == -0.3
+    np.testing.assert_array_equal(path.start, P0)
+    np.testing.assert_array_equal(path.initial_tangent, [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(path.normal, [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(traj.orientation, R0)  # held at the initial orientation
+    assert traj.length == pytest.approx(0.25 * (1.0 + 4.0 + 1.0))
+
+
+def test_polyline_offsets_start_at_the_end_effector():
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    offsets = [[0.3, 0.0, 0.0], [0.3, 0.2, 0.0], [0.3, 0.2, 0.1]]
+    table = {"kind": "polyline", "waypoints": offsets, "accel_time": 1.0, "cruise_time": 1.0,
+             "decel_time": 1.0}  # fmt: skip
+    traj = trajectory_source(table).build(P0, R0)
+    np.testing.assert_array_equal(traj.path.waypoints, P0 + np.vstack([np.zeros(3), offsets]))
+    assert traj.length == pytest.approx(0.6, abs=1e-12)  # default: to the last waypoint
+    np.testing.assert_allclose(traj.end_position, P0 + offsets[-1], atol=1e-12)
+    # the start written out is the same path
+    again = trajectory_source({**table, "waypoints": [[0, 0, 0], *offsets]}).build(P0, R0)
+    np.testing.assert_array_equal(again.path.waypoints, traj.path.waypoints)
+    blended = trajectory_source({**table, "blend_radius": 0.05}).build(P0, R0)
+    assert blended.length == pytest.approx(0.6 - 2 * 0.05 * (2 - math.pi / 2), abs=1e-12)
+
+
+def test_orientation_key_holds_a_given_rotation():
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    traj = trajectory_source({"kind": "line", "orientation": r}).build(P0, np.eye(3))
+    np.testing.assert_array_equal(traj.orientation, r)
+    same = trajectory_source({"kind": "line", "orientation": "initial"}).build(P0, R0)
+    np.testing.assert_array_equal(same.orientation, R0)
+
+
+_HELIX = {"kind": "helix", "radius": 0.4, "pitch": 0.3, "accel_time": 2.0, "cruise_time": 4.0,
+          "decel_time": 2.0, "cruise_speed": 0.25}  # fmt: skip
+_POLY = {"kind": "polyline", "waypoints": [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], "accel_time": 1.0,
+         "cruise_time": 1.0, "decel_time": 1.0}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "table,field,words",
+    [
+        ({"kind": "spiral"}, "trajectory.kind", "['line', 'circle', 'helix', 'polyline']"),
+        ({"kind": 3}, "trajectory.kind", "expected one of"),
+        ({"kind": "line", "radius": 1.0}, "trajectory.radius", "unknown key for kind 'line'"),
+        ({**_HELIX, "waypoints": [[1, 0, 0]]}, "trajectory.waypoints", "'pitch'"),
+        ({**_HELIX, "radius": "big"}, "trajectory.radius", "expected a number"),
+        ({**_HELIX, "radius": float("nan")}, "trajectory.radius", "expected a number"),
+        ({**_HELIX, "radius": 0.0}, "trajectory.radius", "[0.001, 1000.0]"),
+        ({**_HELIX, "pitch": float("inf")}, "trajectory.pitch", "expected a number"),
+        ({k: v for k, v in _HELIX.items() if k != "pitch"}, "trajectory.pitch", "missing"),
+        (
+            {k: v for k, v in _HELIX.items() if k != "accel_time"},
+            "trajectory.accel_time",
+            "missing",
+        ),
+        (
+            {k: v for k, v in _HELIX.items() if k != "cruise_speed"},
+            "trajectory.cruise_speed",
+            "missing",
+        ),
+        ({**_HELIX, "length": 1.0}, "trajectory.length", "not both"),
+        ({**_HELIX, "cruise_speed": 20.0}, "trajectory.cruise_speed", "[0.0001, 10.0]"),
+        ({**_HELIX, "decel_time": 0.0}, "trajectory.decel_time", "[0.01, 100000.0]"),
+        ({**_HELIX, "cruise_time": True}, "trajectory.cruise_time", "expected a number"),
+        ({**_HELIX, "tangent": [1, 0]}, "trajectory.tangent", "list of 3 numbers"),
+        ({**_HELIX, "tangent": [0, 0, 0]}, "trajectory.tangent", "non-zero direction"),
+        ({**_HELIX, "normal": [1, 1, 0]}, "trajectory.normal", "orthogonal"),
+        ({**_HELIX, "orientation": "north"}, "trajectory.orientation", '"initial"'),
+        ({**_HELIX, "orientation": [[1, 0, 0], [0, 1, 0]]}, "trajectory.orientation", "3 rows"),
+        (
+            {**_HELIX, "orientation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]},
+            "trajectory.orientation",
+            "det",
+        ),
+        ({"kind": "circle", "cruise_time": 0.0}, "trajectory.cruise_speed", "cruise_time = 0"),
+        ({**_POLY, "waypoints": []}, "trajectory.waypoints", "offsets"),
+        ({**_POLY, "waypoints": [[0, 0, 0]]}, "trajectory.waypoints", "besides the start"),
+        ({**_POLY, "waypoints": [[1, 0, 0], [1, 0, 0]]}, "trajectory.waypoints", "coincide"),
+        ({**_POLY, "waypoints": [[1, 0, "x"]]}, "trajectory.waypoints", "expected a number"),
+        ({**_POLY, "blend_radius": 2.0}, "trajectory.blend_radius", "too large"),
+        ({**_POLY, "blend_radius": -1.0}, "trajectory.blend_radius", "[0.0, 1000.0]"),
+        ({**_POLY, "length": 5.0}, "trajectory.length", "beyond the polyline's 2 m"),
+        ({**_POLY, "cruise_speed": 5.0}, "trajectory.cruise_speed", "beyond the polyline's"),
+        ({"kind": "given"}, "trajectory.kind", "load(record, trajectory="),
+    ],
+)
+def test_bad_trajectory_tables_are_one_line_errors_naming_the_key(table, field, words):
+    from uvms_opt.planning.trajectories import trajectory_source
+
+    with pytest.raises(ParameterError) as info:
+        trajectory_source(table)
+    msg = str(info.value)
+    assert info.value.field == field and msg.startswith(field + ":"), msg
+    assert words in msg and "\n" not in msg, msg
+
+
+def test_unknown_key_lists_the_accepted_ones():
+    from uvms_opt.planning.trajectories import TRAJECTORY_KINDS, trajectory_source
+
+    with pytest.raises(ParameterError) as info:
+        trajectory_source({**_POLY, "pitch": 0.1})
+    for key in TRAJECTORY_KINDS["polyline"].accepted:
+        assert f"'{key}'" in str(info.value)
+    assert "waypoints" in TRAJECTORY_KINDS["polyline"].accepted
+    assert "orientation" in TRAJECTORY_KINDS["polyline"].accepted
+
+
+def test_registry_lists_the_kinds_and_takes_a_users():
+    from uvms_opt.planning.trajectories import (
+        TRAJECTORY_KINDS,
+        TrajectoryKind,
+        register_trajectory_kind,
+        sources,
+        trajectory_source,
+    )
+
+    assert tuple(TRAJECTORY_KINDS) == ("line", "circle", "helix", "polyline")
+    assert all(k.summary and k.keys for k in TRAJECTORY_KINDS.values())
+    lines = TRAJECTORY_KINDS.help().splitlines()
+    assert [line.split()[0] for line in lines] == list(TRAJECTORY_KINDS)
+    assert "waypoints" in lines[3] and lines[0].startswith("  line      a straight line")
+    with pytest.raises(TypeError):
+        TRAJECTORY_KINDS["x"] = TRAJECTORY_KINDS["line"]  # type: ignore[index]
+
+    def build(table, p0, R0):
+        return Trajectory(LinePath(p0, [0, 0, 1]), PROF_SHORT, R0)
+
+    kind = TrajectoryKind("dive", "straight down", {}, build)
+    register_trajectory_kind(kind)
+    try:
+        traj = trajectory_source({"kind": "dive"}).build(P0, R0)
+        np.testing.assert_allclose(traj.end_position, P0 + np.array([0, 0, PROF_SHORT.length]))
+        taken, reserved = kind, TrajectoryKind("given", "", {}, build)
+        for bad in (taken, reserved, TrajectoryKind("", "", {}, build)):
+            with pytest.raises(ParameterError, match=r"kind\.name"):
+                register_trajectory_kind(bad)
+    finally:
+        del sources._REGISTRY["dive"]
+    assert "dive" not in TRAJECTORY_KINDS
+
+
+PROF_SHORT = HalfSineProfile(1.0, 1.0, 1.0, 0.2)
+
+
+def test_a_given_record_names_the_object_and_needs_it_again():
+    from uvms_opt.planning.trajectories import GivenTrajectory, trajectory_source
+
+    traj = Trajectory(HelixPath(P0, [1, 0, 0], [0, 1, 0], 0.4, 0.3), PROF_SHORT, R0)
+    record = GivenTrajectory(traj).record()
+    assert record["kind"] == "given" and record["path"] == "HelixPath"
+    assert record["duration"] == 3.0 and len(record["samples"]["position"]) == 5
+    import json
+
+    record = json.loads(json.dumps(record))  # as a saved run holds it
+    with pytest.raises(ParameterError, match=r"trajectory\.kind: 'given'"):
+        trajectory_source(record)
+    assert trajectory_source(record, traj).build(np.zeros(3), np.eye(3)) is traj
+    other = Trajectory(HelixPath(P0, [1, 0, 0], [0, 1, 0], 0.4, 0.31), PROF_SHORT, R0)
+    with pytest.raises(ParameterError, match=r"not the one recorded: samples\.position"):
+        trajectory_source(record, other)
+
+
+# --------------------------------------------------------------------------- a user's own path
+class VerticalCircle(Path):
+    """A user path: a circle in the x–z plane through ``start``, by its arc length."""
+
+    def __init__(self, start, radius):
+        self.start = np.asarray(start, dtype=float)
+        self.radius = float(radius)
+
+    def components(self, s):
+        r, phi = self.radius, s / self.radius
+        sn, cs = math.sin(phi), math.cos(phi)
+        x0, y0, z0 = self.start
+        return (x0 + r * sn, y0, z0 + r * (1.0 - cs), cs, 0.0, sn, -sn / r, 0.0, cs / r)
+
+
+def test_a_user_path_needs_only_components():
+    path = VerticalCircle(P0, 0.5)
+    path.check(5.0)
+    many = path.evaluate_many(np.array([[0.0, 0.3], [1.0, 2.0]]))
+    assert many.point.shape == (2, 2, 3)
+    np.testing.assert_array_equal(many.tangent[1, 0], path.tangent(1.0))
+    traj = Trajectory(path, PROF_SHORT, R0)
+    x = traj.evaluate(1.5)  # mid-cruise: speed 0.2 m/s, centripetal 0.2² / 0.5
+    assert np.linalg.norm(x.velocity[:3]) == pytest.approx(0.2, rel=1e-12)
+    assert np.linalg.norm(x.acceleration[:3]) == pytest.approx(0.08, rel=1e-12)
+
+
+class _AngleCircle(VerticalCircle):
+    """Wrong: parameterized by the angle, not the arc length (|dp/ds| = R)."""
+
+    def components(self, s):
+        c = super().components(s * self.radius)
+        return (*c[:6], *(self.radius * np.array(c[6:9])))
+
+
+class _LongTangent(VerticalCircle):
+    def components(self, s):
+        c = super().components(s)
+        return (*c[:3], *(1.01 * np.array(c[3:6])), *c[6:])
+
+
+class _NoCurvature(VerticalCircle):
+    def components(self, s):
+        return (*super().components(s)[:6], 0.0, 0.0, 0.0)
+
+
+class _Disagrees(VerticalCircle):
+    def evaluate_many(self, s):
+        out = super().evaluate_many(s)
+        return out._replace(point=out.point + 1e-6)
+
+
+class _NotFinite(VerticalCircle):
+    def components(self, s):
+        return (math.nan, *super().components(s)[1:])
+
+
+@pytest.mark.parametrize(
+    "cls,words",
+    [
+        (_AngleCircle, "p' differs from dp/ds"),
+        (_LongTangent, "|p'| = 1.01"),
+        (_NoCurvature, "p'' differs from dp'/ds"),
+        (_Disagrees, "evaluate_many differs from components"),
+        (_NotFinite, "nine finite floats"),
+    ],
+)
+def test_a_path_breaking_the_contract_is_rejected_by_the_trajectory(cls, words):
+    with pytest.raises(ParameterError) as info:
+        Trajectory(cls(P0, 0.5), PROF_SHORT, R0)
+    assert info.value.field == "path" and words in str(info.value), str(info.value)
+    assert cls.__name__ in str(info.value)
+
+
+def test_the_library_paths_pass_their_own_check():
+    for path in _paths().values():
+        path.check(min(path.length, 6.0), samples=101)
+    # samples right at sharp corners, just after one and just before one
+    square = PolylinePath([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    square.check(3.0, samples=7)
+    square.check(1.0 + 5e-7)
+    square.check(2.0 - 5e-7)
+    with pytest.raises(ParameterError, match=r"s_max: 3\.5 m exceeds the path's length 3 m"):
+        square.check(3.5)
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    from uvms_opt.planning.trajectories import path, trajectory
+
+    for module in (path, trajectory):
+        failed, tried = doctest.testmod(module, raise_on_error=False, verbose=False)
+        assert tried > 0 and failed == 0, module.__name__

@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     """Plan, then write ``plan.csv``, ``plan.json`` and ``plan.png`` into ``--out``."""
     scenario = load_scenario(args.scenario)
     config = PlannerConfig.from_scenario(scenario, variant=args.planner)
-    model = load_model()
+    model = load_model(scenario.get("model"))  # the scenario's parameter file, if it names one
     plans = {}
     for variant in dict.fromkeys((config.variant, "c1", "c2")):
         cfg = PlannerConfig.from_scenario(scenario, variant=variant)
@@ -56,8 +56,7 @@ def run(args: argparse.Namespace) -> int:
             / plans["c2"].integrals()[key]
             for key in ("int_zeta_sq", "int_zeta_dot_sq")
         },
-        "config": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                   for k, v in config.__dict__.items()},
+        "config": config.to_record(),
     }  # fmt: skip
     png = plan_figure_png(plans, f"{name}: planned vehicle and joint motion")
     out = Path(args.out)

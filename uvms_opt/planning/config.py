@@ -1,14 +1,17 @@
 """Planner configuration from the scenario files (``[trajectory]`` and ``[planner]``).
 
 The shipped scenarios ``line`` and ``circle`` hold Table 5 as decoded in
-SPEC §6; a user passes the path of their own TOML file in the same layout.
+docs/model.md §8; a user passes the path of their own TOML file in the same
+layout. The ``[trajectory]`` table becomes a trajectory source
+(:mod:`.trajectories.sources`), which builds the reference from the
+end-effector's initial pose.
 """
 
 from __future__ import annotations
 
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -17,11 +20,12 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..validation import choice, merge_tables, number, table, vector
+from .trajectories import Trajectory, TrajectorySource, as_source, trajectory_source
 
 __all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario"]
 
 SCENARIOS = ("line", "circle", "tight", "fault")
-"""Scenarios shipped with the package: the paper's two (SPEC §9) and two constraint-aware
+"""Scenarios shipped with the package: the paper's two (its §5.1) and two constraint-aware
 ones built on the line (``base = "line"``): tightened actuator bounds, a thruster failure."""
 
 PAPER_SCENARIOS = ("line", "circle")
@@ -30,7 +34,6 @@ PAPER_SCENARIOS = ("line", "circle")
 _MAX_BASE_DEPTH = 8
 
 _VARIANTS = ("pinv", "c1", "c2", "c1_explicit")
-_KINDS = ("line", "circle")
 
 
 def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
@@ -75,12 +78,15 @@ def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Settings of the closed-form planner (SPEC §6, Table 5).
+    """Settings of the closed-form planner (Table 5, docs/model.md §8).
 
     Attributes
     ----------
     trajectory
-        ``"line"`` or ``"circle"``.
+        Where the end-effector reference comes from: ``build(p0, R0)`` gives the
+        :class:`~.trajectories.Trajectory` from the initial pose (a
+        ``[trajectory]`` table: :class:`~.trajectories.TableTrajectory`; an
+        object: :class:`~.trajectories.GivenTrajectory`).
     variant
         ``"pinv"``, ``"c1"``, ``"c2"`` (or the rejected ``"c1_explicit"``).
     dt
@@ -96,15 +102,15 @@ class PlannerConfig:
     K_zeta
         Self-motion gain diagonal (9,).
     table5_reading
-        ``"aligned"`` (SPEC's default) or ``"shifted"`` for the line row.
+        ``"aligned"`` (the default) or ``"shifted"`` for the line row (docs/model.md §8).
     w_reading
         ``"weight"`` (default) or ``"inverse"`` for the (40) matrix.
     roll
-        ``"zero"`` (SPEC §6: the planned roll stays at its initial value) or
+        ``"zero"`` (the planned roll stays at its initial value) or
         ``"static"`` (the roll the restoring moment imposes, :mod:`.roll`).
     """
 
-    trajectory: str
+    trajectory: TrajectorySource
     variant: str
     dt: float
     K_f: np.ndarray
@@ -118,19 +124,29 @@ class PlannerConfig:
     roll: str = "zero"
 
     @classmethod
-    def from_scenario(cls, scenario: Mapping[str, Any], **overrides: Any) -> PlannerConfig:
-        """Validated settings from a scenario table; ``overrides`` replace planner fields."""
-        traj = table(scenario, "trajectory")
+    def from_scenario(
+        cls,
+        scenario: Mapping[str, Any],
+        trajectory: Trajectory | TrajectorySource | None = None,
+        **overrides: Any,
+    ) -> PlannerConfig:
+        """Validated settings from a scenario table; ``overrides`` replace planner fields.
+
+        ``trajectory``, if given, is the reference instead of the ``[trajectory]``
+        table (:func:`~.trajectories.trajectory_source`: a table that records a
+        given object must describe this one).
+        """
+        source = trajectory_source(table(scenario, "trajectory"), trajectory)
         plan = table(scenario, "planner")
         plan = {**plan, **{k: v for k, v in overrides.items() if v is not None}}
         p = "planner"
         alpha = vector(plan, "alpha", 4, -1.0, 1.0, p)
         reading = choice(plan, "table5_reading", ("aligned", "shifted"), p)
         if reading == "shifted":
-            # The line row's "0.05 0.3" read as α3, α4 (SPEC §6: rejected).
+            # The line row's "0.05 0.3" read as α3, α4 (rejected: docs/model.md §8).
             alpha = np.array([alpha[0], alpha[1], alpha[3], plan.get("lam", 0.3)], dtype=float)
         return cls(
-            trajectory=choice(traj, "kind", _KINDS, "trajectory"),
+            trajectory=source,
             variant=choice(plan, "variant", _VARIANTS, p),
             dt=number(plan, "dt", 1e-4, 1.0, p),
             K_f=vector(plan, "K_f", 6, 0.0, 1e3, p),
@@ -143,3 +159,17 @@ class PlannerConfig:
             w_reading=choice(plan, "w_reading", ("weight", "inverse"), p),
             roll=choice({"roll": plan.get("roll", "zero")}, "roll", ("zero", "static"), p),
         )
+
+    def with_trajectory(self, trajectory: Trajectory | TrajectorySource) -> PlannerConfig:
+        """The same settings on another reference.
+
+        A :class:`~.trajectories.Trajectory` is used as given; a
+        :class:`~.trajectories.TrajectorySource` builds it from the initial pose.
+        """
+        return replace(self, trajectory=as_source(trajectory))
+
+    def to_record(self) -> dict[str, Any]:
+        """The settings as JSON-ready values (the trajectory as its recorded table)."""
+        return {
+            k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()
+        } | {"trajectory": self.trajectory.record()}

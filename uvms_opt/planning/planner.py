@@ -29,7 +29,7 @@ from .tasks import (
     SelfMotionTask,
     coordination_matrix,
 )
-from .trajectories import Trajectory, paper_circle, paper_line
+from .trajectories import Trajectory
 
 __all__ = [
     "ClosedLoopPlanner",
@@ -333,8 +333,7 @@ def build_tasks(
     """
     xi = model.initial_state()[0] if xi0 is None else np.asarray(xi0, dtype=float)
     pose = model.forward_kinematics(xi)
-    make = paper_line if config.trajectory == "line" else paper_circle
-    trajectory = make(pose[:3, 3], pose[:3, :3])
+    trajectory = config.trajectory.build(pose[:3, 3], pose[:3, :3])
     primary = EndEffectorTask(trajectory, config.K_f)
     variant = Variant(config.variant)
     secondary = self_motion = None

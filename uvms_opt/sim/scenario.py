@@ -5,8 +5,14 @@ hold the paper's study (SPEC §9); a user passes the path of their own TOML
 file in the same layout, or the ``config`` saved with a run (JSON) to repeat
 it exactly. Tables:
 
-``[trajectory]``, ``[planner]``
-    The reference and the closed-form planner (:class:`~uvms_opt.planning.PlannerConfig`);
+``[trajectory]``
+    The end-effector reference: ``kind`` (one of
+    :data:`~uvms_opt.planning.trajectories.TRAJECTORY_KINDS`) and that kind's
+    keys, positions as offsets in NED from the end-effector's initial position
+    (docs/model.md §8, References). From Python, :meth:`Scenario.with_trajectory`
+    takes a :class:`~uvms_opt.planning.trajectories.Trajectory` object instead.
+``[planner]``
+    The closed-form planner (:class:`~uvms_opt.planning.PlannerConfig`);
     ``planner.dt`` is the control, estimation and planning period.
 ``[controller]``
     Gains (:class:`~uvms_opt.control.ControllerConfig`).
@@ -44,6 +50,7 @@ from ..exceptions import ConfigError, ParameterError
 from ..model.parameters import UVMSParameters, load_parameters
 from ..planning.config import PlannerConfig, load_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
+from ..planning.trajectories import Trajectory, TrajectorySource, as_source
 from ..validation import choice, merge_tables, number, table
 
 __all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load"]
@@ -81,7 +88,7 @@ _ESTIMATOR_KEYS = {
 #: listed is a typo until proven otherwise, and is rejected with the accepted ones.
 _LAYOUT: dict[str, Any] = {
     "name": None, "seed": None, "duration": None, "model": None,
-    "trajectory": {"kind": None},
+    "trajectory": None,  # checked per kind by planning.trajectories.trajectory_source
     "planner": {
         "variant": None, "dt": None, "K_f": None, "K_s": None, "alpha": None, "lam": None,
         "t_s": None, "K_zeta": None, "table5_reading": None, "w_reading": None, "roll": None,
@@ -278,8 +285,17 @@ class Scenario:
         return self.planner.dt
 
     @classmethod
-    def from_table(cls, d: Mapping[str, Any], n_joints: int = 3) -> Scenario:
-        """Validate a whole scenario table."""
+    def from_table(
+        cls,
+        d: Mapping[str, Any],
+        n_joints: int = 3,
+        trajectory: Trajectory | TrajectorySource | None = None,
+    ) -> Scenario:
+        """Validate a whole scenario table.
+
+        ``trajectory``, if given, is the reference instead of the ``[trajectory]``
+        table, which then records it (as :meth:`with_trajectory`).
+        """
         n_dof = 6 + n_joints
         _check_keys(d, _LAYOUT)
         seed = d.get("seed")
@@ -292,11 +308,14 @@ class Scenario:
         duration = None
         if "duration" in d:
             duration = number(d, "duration", 0.0, 1e5, "scenario")
+        planner = PlannerConfig.from_scenario(d, trajectory)
+        if trajectory is not None:  # the record describes the object given
+            d = {**d, "trajectory": planner.trajectory.record()}
         return cls(
             name=name,
             seed=seed,
             duration=duration,
-            planner=PlannerConfig.from_scenario(d),
+            planner=planner,
             controller=ControllerConfig.from_scenario(d, n_dof),
             estimator=EkfConfig.from_table(est, n_dof),
             plant=PlantConfig.from_table(table(d, "plant")),
@@ -323,6 +342,27 @@ class Scenario:
             )
         return replace(self, parameters=parameters)
 
+    def with_trajectory(self, trajectory: Trajectory | TrajectorySource) -> Scenario:
+        """The same scenario on another end-effector reference (the Python API's way).
+
+        A :class:`~uvms_opt.planning.trajectories.Trajectory` is followed as
+        given (absolute NED; start it at the end-effector's initial position);
+        a :class:`~uvms_opt.planning.trajectories.TrajectorySource` builds one
+        from the initial pose. :func:`~uvms_opt.sim.simulate`, the planners
+        and the reports then run on it unchanged. The ``table`` (what a saved
+        run records) holds ``[trajectory] kind = "given"`` with a description
+        of the object (classes, T, L, R_Ed, p_Ed at five times), not the object:
+        the run is repeated with ``load(record, trajectory=<the object>)``,
+        which checks the object against the description; without it, loading
+        the record is an error that says so.
+        """
+        source = as_source(trajectory)
+        return replace(
+            self,
+            planner=self.planner.with_trajectory(source),
+            table={**self.table, "trajectory": source.record()},
+        )
+
 
 def _parameters(d: Mapping[str, Any]) -> UVMSParameters:
     """The parameters the ``model`` key names (the paper's system without it)."""
@@ -336,11 +376,17 @@ def _parameters(d: Mapping[str, Any]) -> UVMSParameters:
     return load_parameters(path)
 
 
-def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> Scenario:
+def load(
+    name_or_path: str | Path,
+    changes: Mapping[str, Any] | None = None,
+    trajectory: Trajectory | TrajectorySource | None = None,
+) -> Scenario:
     """A shipped scenario, a TOML file, or a saved run's ``config.json``, with ``changes``.
 
     ``changes`` is a nested table merged over the file's (e.g.
-    ``{"plant": {"current": "none"}}``).
+    ``{"plant": {"current": "none"}}``). ``trajectory`` replaces the
+    ``[trajectory]`` table by an object (:meth:`Scenario.with_trajectory`); a
+    saved run on an object needs it again, and it must be the one recorded.
     """
     path = Path(str(name_or_path))
     if path.suffix == ".json" and path.is_file():
@@ -353,4 +399,4 @@ def load(name_or_path: str | Path, changes: Mapping[str, Any] | None = None) -> 
             raise ConfigError("scenario", f"{path}: expected a JSON object")
     else:
         raw = load_scenario(name_or_path)
-    return Scenario.from_table(merge_tables(raw, changes or {}))
+    return Scenario.from_table(merge_tables(raw, changes or {}), trajectory=trajectory)
