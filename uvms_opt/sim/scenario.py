@@ -1,7 +1,7 @@
 """A scenario: everything one closed-loop run needs, validated from one TOML table.
 
 The shipped scenarios ``line`` and ``circle`` (``uvms_opt/data/scenarios``)
-hold the paper's study (SPEC §9); a user passes the path of their own TOML
+hold the paper's study (docs/model.md §11); a user passes the path of their own TOML
 file in the same layout, or the ``config`` saved with a run (JSON) to repeat
 it exactly. Tables:
 
@@ -128,7 +128,7 @@ def _check_keys(d: Mapping[str, Any], layout: Mapping[str, Any], path: str = "")
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """The true plant of SPEC §9.
+    """The true plant of docs/model.md §11.
 
     Attributes
     ----------
