@@ -556,7 +556,7 @@ def test_pitch_limit_from_outside_only_forbids_moving_further_out(model):
 
 
 def test_holding_anchor_rows_are_the_heading_and_the_swing(model):
-    from uvms_opt.planning.hqp import _LATERAL_ROWS
+    from uvms_opt.planning.tasks.holding import LATERAL_ROWS as _LATERAL_ROWS
 
     xi = model.initial_state()[0]
     j_s = model.task_jacobian(xi, 2)  # η_s = [φ, θ, ψ, q1, q2]

@@ -1,0 +1,494 @@
+r"""The hierarchical-QP planner: closed-loop inverse kinematics over levels of task objects.
+
+:class:`HierarchicalPlanner` takes levels (lists of tasks, highest priority
+first), limits and solver settings; each step it builds the
+:class:`~.stack.TaskStack` from the tasks' objectives and the limits'
+inequalities and solves it (:func:`~.solve.solve_stack`).
+:func:`build_hqp_planner` builds the shipped stacks from a scenario's
+settings (:func:`shipped_stack`). docs/model.md §8.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ...exceptions import DimensionError, ParameterError
+from ...model.uvms import UVMSModel
+from ..config import PlannerConfig
+from ..limits import ActuatorLimit, JointLimit, Limit, PitchLimit, VelocityLimit
+from ..planner import VELOCITIES, KinematicPlanner, Plan, build_tasks
+from ..roll import StaticRoll
+from ..tasks import (
+    ClosedFormCoordinationTask,
+    Configuration,
+    CoordinationTask,
+    EffortGradientTask,
+    EffortTask,
+    EndEffectorTask,
+    HoldingTask,
+    QPTask,
+    RegularizationTask,
+    RollTask,
+    SelfMotionTask,
+    StepContext,
+    actuator_scaling,
+)
+from .settings import HQPSettings, SolverSettings, hqp_metric
+from .solve import HQPResult, ProblemObserver, _worst, solve_stack
+from .stack import TaskStack, build_task_stack
+
+__all__ = ["HQPPlan", "HierarchicalPlanner", "build_hqp_planner", "shipped_stack"]
+
+_ROLL_RATE = 3  # p among ζ
+
+
+@dataclass(frozen=True, eq=False)
+class HQPPlan(Plan):
+    """A :class:`~..planner.Plan` of the hierarchical planner, with per-step outcomes.
+
+    Attributes
+    ----------
+    statuses
+        Per-step status (N,) (``"optimal"``, ``"relaxed"``, ``"infeasible"``, ``"failed: …"``).
+    level_names
+        Names of the levels, highest first.
+    residuals
+        Per-step level residuals (N, L).
+    relaxation
+        Largest slack of the hard constraints per step (N,).
+    solve_time
+        Backend time per step (N,) [s].
+    """
+
+    statuses: np.ndarray = field(default_factory=lambda: np.array([], dtype=object))
+    level_names: tuple[str, ...] = ()
+    residuals: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    relaxation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    solve_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def summary(self) -> dict[str, Any]:
+        """Scalar metrics of the plan, with the count of each step status."""
+        values, counts = np.unique(self.statuses.astype(str), return_counts=True)
+        return {
+            **super().summary(),
+            "hqp_statuses": {str(v): int(c) for v, c in zip(values, counts, strict=True)},
+            "max_relaxation": float(self.relaxation.max(initial=0.0)),
+            "median_solve_time_us": float(np.median(self.solve_time) * 1e6)
+            if self.solve_time.size
+            else 0.0,
+        }
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The plan's columns plus each level's residual and the relaxation."""
+        cols = super().columns()
+        for i, name in enumerate(self.level_names):
+            cols[f"hqp.residual.{name}"] = self.residuals[:, i]
+        cols["hqp.relaxation"] = self.relaxation
+        return cols
+
+
+class _Log:
+    """Per-step outcomes of a run, allocated up front."""
+
+    def __init__(self, n: int, names: tuple[str, ...]) -> None:
+        self.k = 0
+        self.names = names
+        self.statuses = np.full(n, "", dtype=object)
+        self.residuals = np.zeros((n, len(names)))
+        self.relaxation = np.zeros(n)
+        self.solve_time = np.zeros(n)
+
+    def add(self, result: HQPResult) -> None:
+        k = self.k
+        if k < self.statuses.shape[0]:
+            self.statuses[k] = result.status
+            self.residuals[k] = [lv.residual for lv in result.levels]
+            self.relaxation[k] = result.relaxation
+            self.solve_time[k] = result.solve_time
+        self.k = k + 1
+
+
+def _variables(model: UVMSModel, variables: object) -> np.ndarray:
+    size = model.n_dof
+    if variables is None:
+        return np.flatnonzero(model.thrusters.actuated)
+    v = np.asarray(variables)
+    if v.dtype == bool:
+        if v.shape != (size,):
+            raise DimensionError("variables", (size,), v.shape)
+        return np.flatnonzero(v)
+    if v.ndim != 1 or not np.issubdtype(v.dtype, np.integer) or v.size == 0:
+        raise ParameterError("variables", "expected a mask (6+n,) or ascending coordinate indices")
+    if np.any(np.diff(v) <= 0) or v[0] < 0 or v[-1] >= size:
+        raise ParameterError("variables", f"expected ascending indices in [0, {size - 1}]")
+    return v.astype(np.int64)
+
+
+class HierarchicalPlanner(KinematicPlanner):
+    r"""Closed-loop inverse kinematics with the hierarchical QP (docs/model.md §8).
+
+    Offline (:meth:`run`, :meth:`velocity`) it plans on the planned state like
+    :class:`~..planner.ClosedLoopPlanner`, with δ̂ = 0 and ζ_prev the previous
+    planned velocity; online (:meth:`step`) it plans from the state it is
+    given (the harness gives it its own integrated plan) with the
+    controller's disturbance estimate.
+
+    Parameters
+    ----------
+    model
+        The nominal UVMS: kinematics, M*, n* (no current, no payload), B^+, bounds.
+    levels
+        Levels, highest priority first: each a list of tasks
+        (:class:`~uvms_opt.planning.tasks.QPTask`) whose rows stack. One of them
+        must be an :class:`~uvms_opt.planning.tasks.EndEffectorTask` (the
+        reference the plan follows).
+    limits
+        Hard constraints (:class:`~uvms_opt.planning.limits.Limit`) kept by every level.
+    solver
+        :class:`~.settings.SolverSettings` (an :class:`~.settings.HQPSettings`
+        stands for its solver part and is kept as :attr:`settings`); default
+        strict, daqp native, shortcut.
+    dt
+        Planning period Δt [s].
+    roll
+        Static-roll placement (:class:`~..roll.StaticRoll`; the roll rate must
+        not be a variable) or None.
+    variables
+        The coordinates of ζ the QP decides: a mask (6+n,) or ascending
+        indices; default the actuated ones (roll rate fixed at 0, as the
+        closed form). The others are held at zero.
+    primary
+        The end-effector task the plan's errors are measured by (default:
+        the first one in ``levels``).
+
+    Attributes
+    ----------
+    index
+        The variables (n_v,).
+    level_names
+        One name per level: its task's ``name``, or the names joined by ``+``.
+    settings
+        The :class:`~.settings.HQPSettings` the stack was built from, or None.
+    observer
+        Called with every QP a step builds (:data:`~.solve.ProblemObserver`), or None.
+    """
+
+    def __init__(
+        self,
+        model: UVMSModel,
+        levels: Sequence[Sequence[QPTask]],
+        limits: Sequence[Limit] = (),
+        solver: SolverSettings | HQPSettings | None = None,
+        dt: float = 0.02,
+        roll: StaticRoll | None = None,
+        variables: object = None,
+        primary: EndEffectorTask | None = None,
+    ) -> None:
+        stack = []
+        for i, level in enumerate(levels):
+            tasks = tuple(level)
+            if not tasks or not all(isinstance(task, QPTask) for task in tasks):
+                raise ParameterError(f"levels[{i}]", "expected a non-empty list of tasks (QPTask)")
+            stack.append(("+".join(task.name for task in tasks), tasks))
+        names = tuple(name for name, _ in stack)
+        if len(set(names)) != len(names):
+            raise ParameterError("levels", f"level names must differ (set task.name): {names}")
+        for i, limit in enumerate(limits):
+            if not isinstance(limit, Limit):
+                raise ParameterError(
+                    f"limits[{i}]", f"expected a Limit, got {type(limit).__name__}"
+                )
+        every = [task for _, tasks in stack for task in tasks]
+        if primary is None:
+            primary = next((t for t in every if isinstance(t, EndEffectorTask)), None)
+        if primary is None:
+            raise ParameterError(
+                "levels", "needs an EndEffectorTask: the reference the plan follows"
+            )
+        super().__init__(model, primary, _secondary(every), _self_motion(every), dt, roll)
+        if isinstance(solver, HQPSettings):
+            self.settings: HQPSettings | None = solver
+            self.solver = solver.solver
+        else:
+            self.settings = None
+            self.solver = solver if solver is not None else SolverSettings()
+        self.index = _variables(model, variables)
+        if roll is not None and _ROLL_RATE in self.index:
+            raise ParameterError("variables", "a static-roll plan needs the roll rate p fixed")
+        self.levels = tuple(tasks for _, tasks in stack)
+        self.limits = tuple(limits)
+        self.level_names = names
+        self.observer: ProblemObserver | None = None
+        self.metric: np.ndarray | None = None  # Q of the shipped stack (build_hqp_planner)
+        self._stack = tuple(stack)
+        self._scaling = actuator_scaling(model)
+        self._zero = np.zeros(model.n_dof)
+        self._zero.setflags(write=False)
+        self._box_labels = tuple(VELOCITIES[i] if i < len(VELOCITIES) else f"zeta{i}"
+                                 for i in self.index)  # fmt: skip
+        self._log: _Log | None = None
+        self._helpers: tuple[EffortGradientTask, HoldingTask] | None = None
+
+    @property
+    def variant(self) -> str:
+        """``"hqp-strict"`` or ``"hqp-weighted"``."""
+        return f"hqp-{self.solver.mode}"
+
+    # ------------------------------------------------------------------ building
+    def step_context(
+        self,
+        conf: Configuration,
+        t: float,
+        zeta_prev: np.ndarray | None = None,
+        delta_hat: np.ndarray | None = None,
+    ) -> StepContext:
+        """The :class:`~uvms_opt.planning.tasks.StepContext` of the step [t, t + Δt] at ``conf``."""
+        zp = self._zero if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
+        dh = self._zero if delta_hat is None else np.asarray(delta_hat, dtype=float)
+        return StepContext(self.model, conf, t, self.dt, zp, dh, self.index, self._scaling)
+
+    def build_stack(
+        self,
+        conf: Configuration,
+        t: float,
+        zeta_prev: np.ndarray | None = None,
+        delta_hat: np.ndarray | None = None,
+    ) -> TaskStack:
+        """The levels and hard constraints of the step [t, t + Δt] at ``conf``.
+
+        Parameters
+        ----------
+        conf
+            The configuration planned from.
+        t
+            Time [s].
+        zeta_prev
+            Velocity at the start of the step (6+n,) [m/s, rad/s] (default 0).
+        delta_hat
+            Disturbance estimate δ̂ (6+n,) [N, N·m] (default 0).
+        """
+        step = self.step_context(conf, t, zeta_prev, delta_hat)
+        return build_task_stack(step, self._stack, self.limits, self._box_labels)
+
+    # ------------------------------------------------------------------ solving
+    def solve(
+        self,
+        conf: Configuration,
+        t: float,
+        zeta_prev: np.ndarray | None = None,
+        delta_hat: np.ndarray | None = None,
+    ) -> HQPResult:
+        """Plan the step [t, t + Δt] at ``conf``: build the stack, then solve it.
+
+        :meth:`build_stack`, then :func:`~.solve.solve_stack`. When no level can
+        be solved ζ_prev (clipped to the bounds) is returned with the failing
+        status. Rows a limit widened (``stack.widened``) are reported like a
+        relaxation.
+        """
+        stack = self.build_stack(conf, t, zeta_prev, delta_hat)
+        fallback = None if zeta_prev is None else np.asarray(zeta_prev, float)[self.index]
+        result = solve_stack(stack, self.solver, fallback, self.observer)
+        if stack.widened:  # reported like a relaxation: the bound was not kept
+            result = replace(
+                result,
+                status=_worst([result.status, "relaxed"]),
+                relaxed=(*result.relaxed, *stack.widened),
+            )
+        return result
+
+    def velocity(
+        self, conf: Configuration, t: float, zeta_prev: np.ndarray | None = None
+    ) -> np.ndarray:
+        """ζ_d (6+n,) at the planned configuration and time t [s] (offline: δ̂ = 0)."""
+        result = self.solve(conf, t, zeta_prev)
+        if self._log is not None:
+            self._log.add(result)
+        return result.zeta
+
+    def step(
+        self,
+        xi_hat: np.ndarray,
+        t: float,
+        zeta_prev: np.ndarray | None = None,
+        delta_hat: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, HQPResult]:
+        """Online planning from a given state.
+
+        Parameters
+        ----------
+        xi_hat
+            Generalized position ξ (6+n,) [m, rad] planned from (the harness
+            passes the planner's own integrated state).
+        t
+            Time [s].
+        zeta_prev
+            Velocity at the start of the period (6+n,) [m/s, rad/s] (the
+            previous ζ_d); it enters τ(ζ) and n*.
+        delta_hat
+            The controller's latest disturbance estimate δ̂ (6+n,) [N, N·m].
+
+        Returns
+        -------
+        zeta_d
+            The planned velocity over [t, t + Δt] (6+n,).
+        result
+            The step's :class:`~.solve.HQPResult` (status per level, residuals, times).
+        """
+        xi = np.asarray(xi_hat, dtype=float)
+        if xi.shape != (self.model.n_dof,):
+            raise DimensionError("xi_hat", (self.model.n_dof,), xi.shape)
+        result = self.solve(Configuration.of(self.model, xi), t, zeta_prev, delta_hat)
+        return result.zeta, result
+
+    def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> HQPPlan:
+        """Plan offline (as :meth:`~..planner.KinematicPlanner.run`), with per-step outcomes."""
+        T = self.trajectory.duration if duration is None else float(duration)
+        log = _Log(round(T / self.dt) + 1, self.level_names)
+        self._log = log
+        try:
+            plan = super().run(xi0, duration)
+        finally:
+            self._log = None
+        n = plan.time.shape[0]
+        base = {f.name: getattr(plan, f.name) for f in dataclasses.fields(Plan)}
+        return HQPPlan(
+            **base,
+            statuses=log.statuses[:n], level_names=log.names, residuals=log.residuals[:n],
+            relaxation=log.relaxation[:n], solve_time=log.solve_time[:n],
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ energy helpers
+    def _energy(self) -> tuple[EffortGradientTask, HoldingTask]:
+        if self._helpers is None:
+            self._helpers = (EffortGradientTask(self.model),
+                             HoldingTask(self.model, rcond=self.solver.rcond))  # fmt: skip
+        return self._helpers
+
+    def static_effort(self, xi: np.ndarray, delta_hat: np.ndarray | None = None) -> float:
+        """c(ξ) (:meth:`~uvms_opt.planning.tasks.EffortGradientTask.static_effort`)."""
+        return self._energy()[0].static_effort(xi, delta_hat)
+
+    def payload_force(self, xi: np.ndarray, delta_hat: np.ndarray) -> np.ndarray:
+        """f_E (3,) [N] (:meth:`~uvms_opt.planning.tasks.HoldingTask.payload_force`)."""
+        return self._energy()[1].payload_force(xi, delta_hat)
+
+    def holding_force(
+        self, xi: np.ndarray, f_E: np.ndarray, rest: np.ndarray | None = None
+    ) -> np.ndarray:
+        """F_h (5+n,) [N, N·m] (:meth:`~uvms_opt.planning.tasks.HoldingTask.holding_force`)."""
+        return self._energy()[1].holding_force(xi, f_E, rest)
+
+
+def _secondary(tasks: Sequence[QPTask]) -> CoordinationTask | None:
+    for task in tasks:
+        if isinstance(task, CoordinationTask):
+            return task
+        if isinstance(task, ClosedFormCoordinationTask):
+            return task.coordination
+    return None
+
+
+def _self_motion(tasks: Sequence[QPTask]) -> SelfMotionTask | None:
+    for task in tasks:
+        if isinstance(task, SelfMotionTask):
+            return task
+        found = getattr(task, "self_motion", None)
+        if isinstance(task, (RegularizationTask, ClosedFormCoordinationTask)) and found is not None:
+            return found
+    return None
+
+
+def shipped_stack(
+    model: UVMSModel,
+    primary: EndEffectorTask,
+    secondary: CoordinationTask | None,
+    self_motion: SelfMotionTask | None,
+    settings: HQPSettings,
+    metric: np.ndarray,
+) -> tuple[list[list[QPTask]], list[Limit]]:
+    """The levels and limits that ``settings`` (a ``[planner.hqp]`` table) describe.
+
+    Levels: ``roll`` (with ``roll = "task"``), ``end_effector``, ``coordination``
+    (task or closed-form form), then ``effort``, ``effort_gradient`` and
+    ``holding`` inserted at their ``*_level`` positions (in that order of
+    position), and ``regularization`` last. Limits: velocity bounds, joint
+    dampers, the pitch limit (if set) and actuator feasibility (if on),
+    which carries the holding force's change when the holding task is there.
+    """
+    s = settings
+    names: list[str] = []
+    tasks: dict[str, QPTask] = {}
+    if s.roll != "fixed":
+        names.append("roll")
+        tasks["roll"] = RollTask()
+    names.append("end_effector")
+    tasks["end_effector"] = primary
+    if secondary is not None:
+        names.append("coordination")
+        tasks["coordination"] = (
+            secondary if s.secondary == "task"
+            else ClosedFormCoordinationTask(secondary, metric, self_motion)
+        )  # fmt: skip
+    holding = None
+    extras: list[tuple[int, str, QPTask]] = []
+    if s.effort_level is not None:
+        extras.append((s.effort_level, "effort", EffortTask()))
+    if s.gradient_level is not None:
+        extras.append((s.gradient_level, "effort_gradient",
+                       EffortGradientTask(model, s.gradient_gain)))  # fmt: skip
+    if s.holding_level is not None:
+        holding = HoldingTask(model, s.holding_time, s.holding_joint_weight, s.holding_damping,
+                              secondary, s.holding_anchor, s.rcond)  # fmt: skip
+        extras.append((s.holding_level, "holding", holding))
+    for lvl, name, task in sorted(extras, key=lambda x: x[0]):
+        names.insert(min(lvl, len(names)), name)
+        tasks[name] = task
+    names.append("regularization")
+    tasks["regularization"] = RegularizationTask(
+        metric, self_motion if s.secondary == "task" else None, s.effort_weight
+    )
+    limits: list[Limit] = [VelocityLimit(s.v_max), JointLimit(model, s.joint_margin, s.joint_gain)]
+    if s.pitch_limit is not None:
+        limits.append(PitchLimit(s.pitch_limit, s.joint_gain))
+    if s.actuator:
+        limits.append(ActuatorLimit(model, s.actuator_margin, s.holding_headroom, holding))
+    return [[tasks[name]] for name in names], limits
+
+
+def build_hqp_planner(
+    model: UVMSModel,
+    config: PlannerConfig,
+    settings: HQPSettings | None = None,
+    xi0: np.ndarray | None = None,
+    metric: np.ndarray | None = None,
+) -> HierarchicalPlanner:
+    """The hierarchical planner over the tasks of ``config`` (as :func:`~..planner.build_planner`).
+
+    ``config.variant`` picks the tasks: ``pinv`` the end-effector task only
+    (metric I), ``c2`` with the coordination task, ``c1`` also with the
+    self-motion damping; ``settings`` the rest of the stack
+    (:func:`shipped_stack`). ``metric`` defaults to :func:`~.settings.hqp_metric`
+    of ``config``.
+    """
+    s = settings if settings is not None else HQPSettings()
+    size = model.n_dof
+    if s.v_max.shape != (size,):
+        raise DimensionError("hqp.v_max", (size,), s.v_max.shape)
+    t = build_tasks(model, config, xi0)
+    if t.roll is not None and s.roll != "fixed":
+        raise ParameterError("hqp.roll", "a static-roll plan needs roll 'fixed'")
+    if s.secondary == "closed_form" and t.secondary is None:
+        raise ParameterError("hqp.secondary", "'closed_form' needs a coordination task")
+    q = hqp_metric(config) if metric is None else np.asarray(metric, dtype=float)
+    if q.shape != (size, size):
+        raise DimensionError("metric", (size, size), q.shape)
+    levels, limits = shipped_stack(model, t.primary, t.secondary, t.self_motion, s, q)
+    variables = None if s.roll == "fixed" else np.ones(size, dtype=bool)
+    planner = HierarchicalPlanner(model, levels, limits, s, config.dt, t.roll, variables)
+    planner.metric = q
+    return planner

@@ -1,0 +1,356 @@
+r"""The problems of one HQP step: the stack of levels and hard constraints, and its QPs.
+
+:func:`build_task_stack` asks every task of every level for its objective and
+every limit for its inequalities (one :class:`~uvms_opt.planning.tasks.StepContext`
+shared by all) and stacks them into a :class:`TaskStack` over the planner's
+variables. :func:`build_level`, :func:`build_weighted` and
+:func:`build_relaxation` turn a stack into ``qpsolvers.Problem`` objects, so
+tests and benchmarks solve exactly what the planner builds (docs/model.md §8).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+import qpsolvers
+
+from ...exceptions import DimensionError, ParameterError
+from ..closed_form import RCOND
+from ..limits.limit import Limit
+from ..tasks.step import StepContext
+from ..tasks.task import QPTask
+from .kernels import level_qp
+
+__all__ = [
+    "Level",
+    "LevelProblem",
+    "TaskStack",
+    "build_level",
+    "build_relaxation",
+    "build_task_stack",
+    "build_weighted",
+    "constraint_rows",
+    "level_weights",
+]
+
+
+class Level(NamedTuple):
+    """One least-squares level ``½‖A ζ − b‖²`` (already weighted)."""
+
+    name: str
+    A: np.ndarray  # (k, n)
+    b: np.ndarray  # (k,)
+
+
+class TaskStack(NamedTuple):
+    """The levels and hard constraints of one planning step, over n variables.
+
+    Attributes
+    ----------
+    levels
+        Highest priority first.
+    lb, ub
+        Box bounds of the variables (n,) (the limits' boxes intersected).
+    G, h
+        The limits' rows ``G ζ ≤ h`` (m, n), (m,) (m may be 0; the actuator rows
+        normalized by the bounds).
+    coordinates
+        Which coordinates of ζ (6+n_joints) the variables are, (n,).
+    size
+        6 + n_joints.
+    box_labels, row_labels
+        Names of the variables (n,) and of the rows of G (m,), for reports.
+    anchor
+        Where a level holds the directions it leaves free (n,): the velocity
+        the step starts from (zero if None); it only matters where an
+        inequality is active before the levels below fix those directions.
+    widened
+        Rows already beyond their bound at the start of the step, widened to
+        it by their limit (reported with the result like a relaxation).
+    """
+
+    levels: tuple[Level, ...]
+    lb: np.ndarray
+    ub: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+    coordinates: np.ndarray
+    size: int
+    box_labels: tuple[str, ...] = ()
+    row_labels: tuple[str, ...] = ()
+    anchor: np.ndarray | None = None
+    widened: tuple[str, ...] = ()
+
+    @property
+    def identity(self) -> np.ndarray:
+        """I (n, n), the top level's basis."""
+        return _identity(self.n)
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return int(self.coordinates.shape[0])
+
+    def expand(self, x: np.ndarray) -> np.ndarray:
+        """ζ (size,) from the variables x (n,), zero elsewhere."""
+        zeta = np.zeros(self.size)
+        zeta[self.coordinates] = x
+        return zeta
+
+
+@lru_cache(maxsize=8)
+def _identity(n: int) -> np.ndarray:
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
+
+
+class LevelProblem(qpsolvers.Problem):
+    """The QP of one strict level in the reduced variable z: ``ζ = origin + basis z``.
+
+    A :class:`qpsolvers.Problem` (solve it with any backend) that also carries
+    the map back to ζ and the basis left to the next level.
+
+    Attributes
+    ----------
+    origin
+        ζ*_{k−1}, the optimum of the levels above (n,).
+    basis
+        Z_{k−1} (n, d), orthonormal columns.
+    next_basis
+        Z_k (n, d − rank): the directions this level leaves free.
+    rank
+        Number of directions this level fixes.
+    unconstrained
+        The unconstrained minimizer ``−P^{-1}q`` if it satisfies every row
+        (then it is the optimum), else None.
+    """
+
+    def __init__(
+        self,
+        P: np.ndarray,
+        q: np.ndarray,
+        G: np.ndarray | None,
+        h: np.ndarray | None,
+        lb: np.ndarray | None,
+        ub: np.ndarray | None,
+        origin: np.ndarray,
+        basis: np.ndarray,
+        next_basis: np.ndarray,
+        rank: int,
+        unconstrained: np.ndarray | None = None,
+    ) -> None:
+        super().__init__(P, q, G, h, None, None, lb, ub)
+        self.origin = origin
+        self.basis = basis
+        self.next_basis = next_basis
+        self.rank = rank
+        self.unconstrained = unconstrained
+
+    def zeta(self, z: np.ndarray) -> np.ndarray:
+        """The variables ``origin + basis z`` (n,)."""
+        return self.origin + self.basis @ z
+
+
+def build_level(
+    stack: TaskStack,
+    k: int,
+    origin: np.ndarray | None = None,
+    basis: np.ndarray | None = None,
+    rcond: float = RCOND,
+    reg: float = 1e-6,
+    anchor: np.ndarray | None = None,
+) -> LevelProblem:
+    """The QP of strict level ``k`` on the optimal set ``origin + span(basis)`` of those above.
+
+    Parameters
+    ----------
+    stack
+        The step's levels and hard constraints.
+    k
+        Level index (0 = top).
+    origin, basis
+        ζ*_{k−1} (n,) and Z_{k−1} (n, d); None for the top level (0 and I).
+    rcond, reg
+        Rank cut and definiteness (:class:`~.settings.SolverSettings`).
+    anchor
+        Where the level holds the directions it leaves free (n,); default
+        ``stack.anchor`` (then zero).
+
+    Returns
+    -------
+    LevelProblem
+        ``min ½ zᵀPz + qᵀz`` s.t. the hard constraints on ``origin + basis z``
+        (box bounds when the basis is the identity).
+    """
+    level = stack.levels[k]
+    n = stack.n
+    top = basis is None
+    if top and origin is not None:
+        raise ParameterError("origin", "the top level (basis None) starts from ζ = 0")
+    o = np.zeros(n) if origin is None else origin
+    z = stack.identity if basis is None else basis
+    if anchor is None:
+        anchor = stack.anchor if stack.anchor is not None else np.zeros(n)
+    # Below the top level the optimum above lies on its active rows up to rounding
+    # (h_z ≈ −1e-16 there): _FEAS_TOL keeps z = 0 feasible for backends that check strictly.
+    P, q, nxt, rank, gz, hz, x, feasible = level_qp(
+        level.A, level.b, o, z, anchor, top, rcond, reg, stack.lb, stack.ub, stack.G, stack.h
+    )
+    shortcut = x if feasible else None
+    if top:
+        has_rows = stack.G.shape[0] > 0
+        return LevelProblem(P, q, stack.G if has_rows else None, stack.h if has_rows else None,
+                            stack.lb, stack.ub, o, z, nxt, rank, shortcut)  # fmt: skip
+    if hz.shape[0] == 0:
+        return LevelProblem(P, q, None, None, None, None, o, z, nxt, rank, shortcut)
+    return LevelProblem(P, q, gz, hz, None, None, o, z, nxt, rank, shortcut)
+
+
+def level_weights(n_levels: int, base: float) -> np.ndarray:
+    """Weighted mode: ``base**(L − 1 − k)`` for k = 0 (top) … L − 1."""
+    return base ** np.arange(n_levels - 1, -1, -1, dtype=float)
+
+
+def build_weighted(stack: TaskStack, weight_base: float = 10.0) -> qpsolvers.Problem:
+    """The weighted-mode QP: ``min Σ_k w_k ½‖A_k ζ − b_k‖²`` s.t. the hard constraints."""
+    w = level_weights(len(stack.levels), weight_base)
+    P = np.zeros((stack.n, stack.n))
+    q = np.zeros(stack.n)
+    for wk, level in zip(w, stack.levels, strict=True):
+        P += wk * (level.A.T @ level.A)
+        q -= wk * (level.A.T @ level.b)
+    P = 0.5 * (P + P.T)
+    has_g = stack.G.shape[0] > 0
+    return qpsolvers.Problem(
+        P, q, stack.G if has_g else None, stack.h if has_g else None, None, None, stack.lb, stack.ub
+    )
+
+
+def constraint_rows(stack: TaskStack) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Every hard constraint as ``C ζ ≤ d`` (finite rows only) with its label."""
+    n = stack.n
+    names = stack.box_labels or tuple(f"x{i}" for i in range(n))
+    rows, rhs, labels = [], [], []
+    for i in range(n):
+        if np.isfinite(stack.ub[i]):
+            rows.append(np.eye(n)[i])
+            rhs.append(stack.ub[i])
+            labels.append(f"{names[i]} upper")
+        if np.isfinite(stack.lb[i]):
+            rows.append(-np.eye(n)[i])
+            rhs.append(-stack.lb[i])
+            labels.append(f"{names[i]} lower")
+    row_names = stack.row_labels or tuple(f"g{i}" for i in range(stack.G.shape[0]))
+    for i in range(stack.G.shape[0]):
+        rows.append(stack.G[i])
+        rhs.append(stack.h[i])
+        labels.append(row_names[i])
+    return np.array(rows).reshape(-1, n), np.array(rhs), labels
+
+
+def build_relaxation(stack: TaskStack, eps: float = 1e-8) -> qpsolvers.Problem:
+    r"""The smallest relaxation of the hard constraints, a QP in ``[ζ; s]``.
+
+    .. math::
+
+        \min_{ζ, s} \tfrac12 \lVert s \rVert^2 + \tfrac{ε}{2} \lVert ζ \rVert^2
+        \quad \text{s.t.} \quad C ζ − s ≤ d, \; s ≥ 0,
+
+    with every hard constraint a row of ``C ζ ≤ d`` (box rows in m/s or rad/s,
+    actuator rows as fractions of the bounds).
+    """
+    C, d, _ = constraint_rows(stack)
+    n, m = stack.n, C.shape[0]
+    P = np.diag(np.concatenate([np.full(n, eps), np.ones(m)]))
+    G = np.hstack([C, -np.eye(m)])
+    lb = np.concatenate([np.full(n, -np.inf), np.zeros(m)])
+    return qpsolvers.Problem(P, np.zeros(n + m), G, d, None, None, lb, None)
+
+
+def build_task_stack(
+    step: StepContext,
+    levels: Sequence[tuple[str, Sequence[QPTask]]],
+    limits: Sequence[Limit],
+    box_labels: tuple[str, ...] = (),
+) -> TaskStack:
+    """The :class:`TaskStack` of one step: every level's objectives, every limit's rows.
+
+    Parameters
+    ----------
+    step
+        The step's context (its ``variables`` are the stack's).
+    levels
+        ``(name, tasks)`` per level, highest priority first; the tasks of a
+        level stack their rows.
+    limits
+        The hard constraints: box bounds are intersected (the tightest
+        wins), rows concatenated in order.
+    box_labels
+        Names of the variables (n,) for reports.
+    """
+    idx = step.variables
+    size = step.size
+    n = idx.shape[0]
+    lb: np.ndarray | None = None
+    ub: np.ndarray | None = None
+    g_parts: list[np.ndarray] = []
+    h_parts: list[np.ndarray] = []
+    labels: list[str] = []
+    widened: tuple[str, ...] = ()
+    for limit in limits:
+        c = limit.compute_qp_inequalities(step)
+        if c.lb is not None:
+            lb = c.lb if lb is None else np.maximum(lb, c.lb)
+        if c.ub is not None:
+            ub = c.ub if ub is None else np.minimum(ub, c.ub)
+        if c.G is not None:
+            cols = n if c.on_variables else size
+            if c.h is None or c.G.shape != (c.h.shape[0], cols):
+                rows_h = -1 if c.h is None else c.h.shape[0]
+                raise DimensionError(f"{limit.name} G", (rows_h, cols), c.G.shape)
+            g_parts.append(c.G if c.on_variables else np.ascontiguousarray(c.G[:, idx]))
+            h_parts.append(c.h)
+            rows = c.labels or tuple(f"{limit.name} {i}" for i in range(c.h.shape[0]))
+            if len(rows) != c.h.shape[0]:
+                raise DimensionError(f"{limit.name} labels", (c.h.shape[0],), (len(rows),))
+            labels.extend(rows)
+        if c.widened:
+            widened = (*widened, *c.widened)
+    lb_v = np.full(n, -np.inf) if lb is None else lb[idx]
+    ub_v = np.full(n, np.inf) if ub is None else ub[idx]
+    if not g_parts:
+        G, h = np.zeros((0, n)), np.zeros(0)
+    elif len(g_parts) == 1:
+        G, h = g_parts[0], h_parts[0]
+    else:
+        G, h = np.concatenate(g_parts), np.concatenate(h_parts)
+    built = []
+    for name, tasks in levels:
+        if len(tasks) == 1:
+            A, b = _on_variables(tasks[0], step, idx, n, size)
+        else:
+            parts = [_on_variables(task, step, idx, n, size) for task in tasks]
+            A = np.concatenate([a for a, _ in parts])
+            b = np.concatenate([b for _, b in parts])
+        built.append(Level(name, A, b))
+    return TaskStack(
+        levels=tuple(built), lb=lb_v, ub=ub_v, G=G, h=h, coordinates=idx, size=size,
+        box_labels=box_labels, row_labels=tuple(labels), anchor=step.zeta_prev[idx],
+        widened=widened,
+    )  # fmt: skip
+
+
+def _on_variables(
+    task: QPTask, step: StepContext, idx: np.ndarray, n: int, size: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The task's objective with A on the variables (n_v columns), checked."""
+    obj = task.compute_qp_objective(step)
+    A, b = obj.A, obj.b
+    cols = n if obj.on_variables else size
+    if A.ndim != 2 or b.ndim != 1 or A.shape != (b.shape[0], cols):
+        raise DimensionError(f"{task.name} objective A", (b.shape[0], cols), A.shape)
+    return (A, b) if obj.on_variables else (A[:, idx], b)
