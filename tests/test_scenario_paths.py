@@ -380,3 +380,15 @@ def test_the_readme_scenario_file_loads(tmp_path):
     traj = sc.planner.trajectory.build(*_initial_pose())
     assert isinstance(traj.path, HelixPath) and traj.duration == 6.0
     assert traj.length == pytest.approx(0.2 * 5.0)
+
+
+def test_a_trajectory_table_naming_its_kind_replaces_the_base_s(files, tmp_path):
+    child = tmp_path / "child.toml"
+    child.write_text(f'name = "child"\nbase = "{files["helix"]}"\n\n[trajectory]\nkind = "line"\n')
+    sc = load(child)  # the helix's radius, pitch, ... are not carried over to the line
+    assert sc.table["trajectory"] == {"kind": "line"} and sc.duration == DURATION
+    tweak = tmp_path / "tweak.toml"
+    tweak.write_text(f'name = "tweak"\nbase = "{files["helix"]}"\n\n[trajectory]\npitch = 0.5\n')
+    assert load(tweak).table["trajectory"] == {**HELIX, "pitch": 0.5}  # no kind: a change
+    again = load(files["helix"], {"trajectory": {"kind": "circle", "radius": 0.5}})
+    assert again.table["trajectory"] == {"kind": "circle", "radius": 0.5}

@@ -22,7 +22,7 @@ from ..exceptions import ConfigError
 from ..validation import choice, merge_tables, number, table, vector
 from .trajectories import Trajectory, TrajectorySource, as_source, trajectory_source
 
-__all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario"]
+__all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario", "merge_scenario"]
 
 SCENARIOS = ("line", "circle", "tight", "fault")
 """Scenarios shipped with the package: the paper's two (its §5.1) and two constraint-aware
@@ -48,7 +48,21 @@ def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
         return raw
     if not isinstance(base, str) or _depth >= _MAX_BASE_DEPTH:
         raise ConfigError("base", f"expected a scenario name or path (no cycles), got {base!r}")
-    return merge_tables(load_scenario(base, _depth + 1), raw)
+    return merge_scenario(load_scenario(base, _depth + 1), raw)
+
+
+def merge_scenario(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    """``changes`` merged over a scenario table (:func:`~uvms_opt.validation.merge_tables`).
+
+    A ``[trajectory]`` table that names its ``kind`` is another path: it replaces
+    the base's table whole (no key of the base's path is carried over); one
+    without ``kind`` changes keys of the base's path.
+    """
+    out = merge_tables(base, changes)
+    traj = changes.get("trajectory")
+    if isinstance(traj, Mapping) and "kind" in traj:
+        out["trajectory"] = dict(traj)
+    return out
 
 
 def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:

@@ -48,7 +48,7 @@ from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
 from ..model.parameters import UVMSParameters, load_parameters
-from ..planning.config import PlannerConfig, load_scenario
+from ..planning.config import PlannerConfig, load_scenario, merge_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
 from ..validation import choice, merge_tables, number, table
@@ -384,7 +384,9 @@ def load(
     """A shipped scenario, a TOML file, or a saved run's ``config.json``, with ``changes``.
 
     ``changes`` is a nested table merged over the file's (e.g.
-    ``{"plant": {"current": "none"}}``). ``trajectory`` replaces the
+    ``{"plant": {"current": "none"}}``; a ``trajectory`` table with a ``kind``
+    replaces the file's whole, :func:`~uvms_opt.planning.config.merge_scenario`).
+    ``trajectory`` replaces the
     ``[trajectory]`` table by an object (:meth:`Scenario.with_trajectory`); a
     saved run on an object needs it again, and it must be the one recorded.
     """
@@ -399,4 +401,4 @@ def load(
             raise ConfigError("scenario", f"{path}: expected a JSON object")
     else:
         raw = load_scenario(name_or_path)
-    return Scenario.from_table(merge_tables(raw, changes or {}), trajectory=trajectory)
+    return Scenario.from_table(merge_scenario(raw, changes or {}), trajectory=trajectory)
