@@ -277,6 +277,81 @@ def test_report_cli_writes_a_self_contained_html(tmp_path, capsys):
         assert f"({n})" in md
 
 
+def test_damping_ratios_of_the_text_come_from_the_gains():
+    from uvms_opt.analysis.sections import damping_ratios
+
+    paper = load("line").controller.gains
+    z = damping_ratios(paper)
+    assert "4/(2√8) = 0.707 on the vehicle" in z["text"]
+    assert "8/(2√20) = 0.894 on the joints" in z["text"]
+    assert "the others stay critically damped" in z["text"]
+    k1 = np.r_[np.full(6, 9.0), np.full(3, 25.0)]
+    k2 = np.r_[np.full(6, 5.0), np.full(3, 10.0)]
+    other = TrackingGains.make(k1, k2, np.full(6, 2.0))
+    z = damping_ratios(other)
+    assert z["vehicle"] == pytest.approx((5 / (2 * math.sqrt(11)),) * 2)
+    assert "5/(2√11) = 0.754 on the vehicle, 10/(2√27) = 0.962 on the joints" in z["text"]
+    assert "ζ = k2/(2√k1) = 0.833–1.000" in z["text"]
+    assert "0.707" not in z["text"] and "0.894" not in z["text"]
+    mixed = TrackingGains.make(paper.k1, paper.k2, np.r_[1.0, 2.0, 4.0, 4.0, 4.0, 4.0])
+    text = damping_ratios(mixed)["text"]
+    assert f"{4 / (2 * math.sqrt(8)):.3f}–{4 / (2 * math.sqrt(5)):.3f} on the vehicle" in text
+    constant = TrackingGains.make(paper.k1, paper.k2, paper.k_E, "constant")
+    assert "not a projector" in damping_ratios(constant)["text"]
+
+
+def test_stability_report_states_the_scenarios_own_gains_and_lag():
+    # ζ and the thruster lag of the text follow the scenario (they were fixed at 0.707,
+    # 0.894 and 50 ms whatever the scenario)
+    changes = {
+        "duration": 3.0,
+        "controller": {"k1": [9.0] * 6 + [25.0] * 3, "k2": [5.0] * 6 + [10.0] * 3,
+                       "k_E": [2.0] * 6},
+        "plant": {"time_constant": 0.08, "efficiency": 0.9},
+    }  # fmt: skip
+    from uvms_opt.analysis import build_report
+
+    report = build_report("stability", load("line", changes), n_points=3)
+    md = report.markdown
+    assert "5/(2√11) = 0.754 on the vehicle, 10/(2√27) = 0.962 on the joints" in md
+    assert "thruster lag 80 ms and efficiency 0.9 through IDC" in md
+    for stale in ("0.707", "0.894", "50 ms", "SPEC"):
+        assert stale not in md
+    st = report.data["stability"]
+    assert st["actuator"] == {"time_constant_s": 0.08, "efficiency": 0.9}
+    assert st["error_dynamics"]["gain_damping_ratios"]["vehicle"] == pytest.approx(
+        [5 / (2 * math.sqrt(11))] * 2
+    )
+    # the least damping of (23) along the path is at most the gains' end-effector ratio
+    assert st["error_dynamics"]["least_damping"] <= 5 / (2 * math.sqrt(11)) + 1e-6
+    loop = st["loop"]
+    contracting = "every frozen loop is contracting" in md
+    assert contracting == (max(loop["spectral_radius"]) < 1.0)
+    above = loop["noisy_run"]["points_above_1"]
+    assert (f"above 1 at {above} of {loop['noisy_run']['points']}." in md) == (above == 0)
+
+
+def test_bandwidth_texts_follow_the_analysis():
+    from dataclasses import replace
+
+    from uvms_opt.analysis import bandwidth_analysis
+    from uvms_opt.analysis.sections import _agreement_text, _choice_text
+
+    bw = bandwidth_analysis(load("line", {"duration": 3.0}), [0.1])
+    assert bw.residual_cost.shape == bw.noise_cost.shape == bw.T_grid.shape
+    # the least total is the least sum of the two parts
+    i = int(np.argmin(bw.residual_cost + bw.noise_cost))
+    assert bw.T_grid[i] == pytest.approx(bw.T_best)
+    quiet = replace(bw, noise_cost=np.zeros_like(bw.noise_cost))
+    loud = replace(bw, noise_cost=bw.residual_cost + 1.0)
+    assert "filter residual is the larger part of e_δ at every T" in _agreement_text(quiet)
+    assert "sensor noise, ∝ 1/T, is the larger part of e_δ at every T" in _agreement_text(loud)
+    assert "the noise hides: at the scenario's gains" in _choice_text(loud)
+    if (bw.T_grid < bw.T_best).any():
+        assert "filter residual is still the larger part" in _choice_text(quiet)
+    assert f"the scenario has T = {bw.T:g} s" in _choice_text(bw)
+
+
 def test_report_opens_in_a_headless_browser(tmp_path):
     checker = _checker()
     exe = checker.find_browser()
