@@ -32,7 +32,6 @@ Prints one line per run and writes every row (docs/results.md, "Energy").
 import argparse
 import sys
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 from scipy.optimize import minimize
@@ -41,7 +40,7 @@ from uvms_opt.io import atomic_write_json
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.model.rotations import rotation_log
 from uvms_opt.model.uvms import UVMSModel
-from uvms_opt.sim import ideal_plant, load, metrics, simulate
+from uvms_opt.sim import build_method, ideal_plant, load, metrics
 
 _IDEAL_SENSORS = ideal_plant()["sensors"]  # every offset and σ at zero
 VARIANTS = {  # label: (scenario changes, estimator)
@@ -106,12 +105,9 @@ def static_optimum(model: UVMSModel, f_E: np.ndarray, pitch_limit: float, w_join
 def run_c2(changes: dict, xi_start: np.ndarray | None, estimator: str = "ekf") -> dict:
     """proposed_c2 on the line, from ``xi_start`` (None: the shipped initial state)."""
     scenario = load("line", changes)
-    if xi_start is None:
-        r = simulate(scenario, "c2", "proposed", estimator=estimator)
-    else:
-        start = (xi_start.copy(), np.zeros(xi_start.shape[0]))
-        with mock.patch.object(UVMSModel, "initial_state", lambda self: start):
-            r = simulate(scenario, "c2", "proposed", estimator=estimator)
+    start = None if xi_start is None else (xi_start.copy(), np.zeros(xi_start.shape[0]))
+    method = build_method(scenario, "c2", "proposed", estimator=estimator, initial_state=start)
+    r = method.run()
     m = metrics(r)
     keys = ("iae_pos", "iae_ori", "energy", "time_at_bound", "max_thrust_demand")
     mean_error = (r.ee_position - r.ee_reference).mean(axis=0)

@@ -5,10 +5,11 @@
 the optima from there).
 
 An upper-bound check of a holding task that tracks the static optimum as a
-set-point instead of descending the holding force (``planning/hqp.py``,
+set-point instead of descending the holding force (``planning/tasks/holding.py``,
 *Energy*). The optimum is taken as known (the payload known, the optima of
 ``holding_optimum.py`` with joint weight 20); the holding level's rows are
-replaced by ``θ̇ = −(θ − θ*)/T`` and ``q̇2 = −(q2 − q2*)/T``, which the
+replaced by ``θ̇ = −(θ − θ*)/T`` and ``q̇2 = −(q2 − q2*)/T`` (a task of
+one's own in the shipped stack, :class:`SetpointHolding`), which the
 end-effector task above completes (x, z and q3 follow). The ψ, q1 anchor rows
 and the level's place (1, above the coordination task) stay as shipped, the
 damping is off. The actuator rows' holding-force correction then carries these
@@ -21,15 +22,18 @@ sensors. Prints one line per run and writes every row (docs/results.md,
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 from energy_tasks import IDEAL_SENSORS
 
 from uvms_opt.io import atomic_write_json
-from uvms_opt.planning.hqp import HierarchicalPlanner
-from uvms_opt.sim import load, metrics, simulate
+from uvms_opt.planning.hqp import HierarchicalPlanner, hqp_metric, shipped_stack
+from uvms_opt.planning.limits import ActuatorLimit
+from uvms_opt.planning.planner import build_tasks
+from uvms_opt.planning.tasks import HoldingTask
+from uvms_opt.sim import build_method, load, metrics, nominal_model, simulate
 
 OPTIMA = Path("docs/data/holding_optimum.json")
 PITCH_LIMITS_DEG = (3.0, 6.0, 10.0)
@@ -38,19 +42,44 @@ TARGETS = (4, 7)  # θ and q2 in ξ
 KEYS = ("iae_pos", "iae_ori", "energy", "time_at_bound", "max_thrust_demand")
 
 
-def setpoint_rows(xi_star: np.ndarray, T: float):
-    """A stand-in for ``HierarchicalPlanner._holding_task``: rows toward ξ* on θ, q2."""
+class SetpointHolding(HoldingTask):
+    """The holding task with rows toward ξ* on θ, q2 (``ζ_c = −(ξ_c − ξ*_c)/T``, whole ζ).
 
-    def rows(self, xi, delta_hat):
-        idx = list(self.index)
-        a = np.zeros((self.model.thrusters.n_inputs, len(idx)))
+    A task of one's own through the public API: :meth:`force_rate` gives these
+    rows in place of the holding force's rate, so the actuator limit carries
+    them (scaled by Δt/F_max) as it carries the shipped task's; the weights,
+    the anchor rows and the damping are the shipped holding task's.
+    """
+
+    def __init__(self, shipped: HoldingTask, xi_star: np.ndarray, T: float) -> None:
+        super().__init__(shipped.model, shipped.time, shipped.joint_weight, shipped.damping,
+                         shipped.anchor, shipped.anchor_weight, shipped.rcond)  # fmt: skip
+        self.xi_star, self.T = np.asarray(xi_star, dtype=float), float(T)
+
+    def force_rate(self, step):  # noqa: D102
+        a = np.zeros((self.model.thrusters.n_inputs, step.size))
         b = np.zeros(a.shape[0])
         for k, c in enumerate(TARGETS):
-            a[k, idx.index(c)] = 1.0
-            b[k] = -(xi[c] - xi_star[c]) / T
+            a[k, c] = 1.0
+            b[k] = -(step.xi[c] - self.xi_star[c]) / self.T
         return a, b
 
-    return rows
+
+def setpoint_planner(scenario, xi_star: np.ndarray, T: float) -> HierarchicalPlanner:
+    """The scenario's online HQP (c1's tasks, ``[planner.hqp]``) with :class:`SetpointHolding`."""
+    model = nominal_model(scenario)
+    xi0 = model.initial_state()[0]
+    config = replace(scenario.planner, variant="c1")
+    s = scenario.hqp
+    t = build_tasks(model, config, xi0)
+    levels, limits = shipped_stack(model, t.primary, t.secondary, t.self_motion, s,
+                                   hqp_metric(config))  # fmt: skip
+    shipped = next(task for level in levels for task in level if isinstance(task, HoldingTask))
+    hold = SetpointHolding(shipped, xi_star, T)
+    levels = [[hold if task is shipped else task for task in level] for level in levels]
+    limits = [ActuatorLimit(model, lim.margin, lim.headroom, hold)
+              if isinstance(lim, ActuatorLimit) else lim for lim in limits]  # fmt: skip
+    return HierarchicalPlanner(model, levels, limits, s, config.dt, t.roll)
 
 
 def main() -> int:
@@ -70,9 +99,9 @@ def main() -> int:
         for pitch in PITCH_LIMITS_DEG:
             x = optima[pitch]
             for T in TIMES:
-                with mock.patch.object(HierarchicalPlanner, "_holding_task", setpoint_rows(x, T)):
-                    scenario = load("line", {**sensors, "planner": {"hqp": hqp}})
-                    r = simulate(scenario, "hqp", "proposed", "qp")
+                scenario = load("line", {**sensors, "planner": {"hqp": hqp}})
+                planner = setpoint_planner(scenario, x, T)
+                r = build_method(scenario, planner, "proposed", "qp").run()
                 m = metrics(r)
                 row = {"sensors": sensors_name, "pitch_limit_deg": pitch, "T": T,
                        "target_deg": np.degrees(x[list(TARGETS)]).tolist(),

@@ -293,7 +293,8 @@ def test_fault_starts_at_its_time(th: ThrusterModel, rng: np.random.Generator) -
     u = _attainable(th, rng, 0.3)
     np.testing.assert_allclose(alloc.allocate(u, t=4.9).f_td, healthy.allocate(u).f_td)
     assert alloc.allocate(u, t=5.0).f_td[3] == 7.5
-    assert alloc.allocate(u).f_td[3] == 7.5  # t=None: every fault
+    with pytest.raises(ParameterError, match=r"^t: "):  # a timed fault needs the time
+        alloc.allocate(u)
 
 
 def test_fault_mask() -> None:
@@ -444,13 +445,13 @@ def test_bad_arguments(th: ThrusterModel) -> None:
 
 
 def test_harness_knows_the_qp_allocator(model: uvms_opt.UVMSModel) -> None:
-    from uvms_opt.sim import ALLOCATORS
-    from uvms_opt.sim.harness import _allocator
+    from uvms_opt.sim import ALLOCATORS, load
+    from uvms_opt.sim.components import build_allocator
 
-    assert ALLOCATORS == ("pinv", "qp")
-    assert isinstance(_allocator("qp", model, None), QPAllocator)
-    # the scenario's fault reaches the QP allocator (fault-aware), not the pseudo-inverse
-    alloc = _allocator("qp", model, Fault(1, 0.0, 12.0))
+    assert tuple(ALLOCATORS) == ("pinv", "qp")
+    assert isinstance(build_allocator("qp", model, load("line")), QPAllocator)
+    # the scenario's fault (T2 dead from 12 s) reaches the QP allocator, not the pseudo-inverse
+    alloc = build_allocator("qp", model, load("fault"))
     u_c = np.array([20.0, 5.0, 3.0, 0.0, 1.0, 2.0, 0.1, 0.2, 0.1])
     assert alloc.allocate(u_c, 11.0).f_td[1] != 0.0
     assert alloc.allocate(u_c, 12.5).f_td[1] == 0.0

@@ -12,33 +12,36 @@ import qpsolvers
 from uvms_opt.bench import problems as bp
 from uvms_opt.bench import solvers as bs
 from uvms_opt.cli import main
-from uvms_opt.sim import load, simulate
+from uvms_opt.sim import build_method, load, simulate
 
 
 @pytest.fixture(scope="module")
 def recorded() -> tuple[list[bp.QPRecord], object, object]:
     sc = load("line", {"duration": 2.0})
     plain = simulate(sc, "hqp", "proposed", "qp")
-    with bp.Recorder(sc.name) as rec:
-        recorded_run = simulate(sc, "hqp", "proposed", "qp")
+    rec = bp.Recorder()
+    method = build_method(sc, "hqp", "proposed", "qp")
+    recorded_run = method.run(observers=[rec])
+    assert method.source.planner.observer is None  # unhooked after the run
     return rec.records, plain, recorded_run
 
 
-def test_recording_keeps_the_run_and_restores(recorded) -> None:
-    from uvms_opt.allocation.qp import QPAllocator
-    from uvms_opt.planning import hqp
-
+def test_recording_keeps_the_run(recorded) -> None:
     records, plain, run = recorded
     np.testing.assert_array_equal(plain.xi, run.xi)
     np.testing.assert_array_equal(plain.f_command, run.f_command)
-    assert QPAllocator.allocate.__name__ == "allocate"
-    assert hqp.build_level.__name__ == "build_level"
     origins = {r.origin for r in records}
     assert "allocation" in origins and "hqp level 0" in origins
     n_steps = len(plain.time)
     assert sum(r.origin == "allocation" for r in records) == n_steps
     assert all(r.scenario == "line" for r in records)
     assert max(r.step for r in records) == n_steps - 1
+    # the allocation QP is the one the allocator solved: its optimum is the command
+    alloc = [r for r in records if r.origin == "allocation"]
+    for r in alloc[::25]:
+        x, _ = bs.reference_solution(r)
+        np.testing.assert_allclose(x, run.f_command[r.step], atol=1e-6)
+    assert bp.record(load("line", {"duration": 0.1}))[0].origin == "hqp level 0"
 
 
 def test_problem_set_round_trip(recorded, tmp_path) -> None:

@@ -3,7 +3,19 @@
 ``τ = B F_td`` (5) with ``F_td = [T (5 thrusters); τ_m (n joints)]``. An
 allocator returns the command F_td within the actuator bounds together with
 the generalized force τ it realizes, which is what a disturbance estimator
-must be told was applied (SPEC §7).
+must be told was applied (docs/model.md §9).
+
+What a loop must respect (:meth:`uvms_opt.sim.Method.run` does):
+
+* call :meth:`Allocator.allocate` once per control period, in time order,
+  with the period's start time ``t`` [s]: an allocator may keep state
+  between calls (a rate bound on the previous command, a warm start) and
+  its faults switch on at their start times; ``t`` may be omitted only when
+  nothing depends on it — with a timed fault, ``allocate(u_c)`` raises
+  :class:`~uvms_opt.exceptions.ParameterError` (field ``t``) rather than
+  guess;
+* send ``F_td`` to the plant and hand ``tau`` (not u_c) back to the
+  controller and the estimator as the force applied over the period.
 """
 
 from __future__ import annotations
@@ -65,7 +77,12 @@ class Allocator(ABC):
 
     @abstractmethod
     def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:
-        """F_td for the command u_c (6+n,) [N, N·m] at time t [s] (for time-dependent faults)."""
+        """F_td for the command u_c (6+n,) [N, N·m] over the period starting at ``t`` [s].
+
+        ``t`` is needed by an allocator whose result depends on time (faults
+        with a start time: :class:`~uvms_opt.exceptions.ParameterError`
+        without it); a loop always passes it (module docstring).
+        """
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget any state kept between calls (warm starts, previous command)."""

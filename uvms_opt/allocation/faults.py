@@ -1,8 +1,11 @@
 """Actuator faults: "actuator i stuck at value v from time t".
 
 An allocator only needs the stuck values at the time it allocates
-(:meth:`FaultMask.stuck`); the start times are kept for a harness that
-switches faults on during a run.
+(:meth:`FaultMask.stuck`). Which faults are active depends on that time as
+soon as one has a start time: asking without a time is then an error
+(:class:`~uvms_opt.exceptions.ParameterError` naming ``t``), never a guess —
+with "every fault" a fault due at 12 s would act from the start, with "none"
+it would never act.
 """
 
 from __future__ import annotations
@@ -46,9 +49,26 @@ class Fault:
         if math.isnan(float(self.start)):
             raise ParameterError("fault.start", "must not be NaN")
 
+    @property
+    def timed(self) -> bool:
+        """True if the fault starts at a time (not "always"): it then needs the time."""
+        return self.start != -math.inf
+
     def active(self, t: float | None = None) -> bool:
-        """True if stuck at time ``t`` [s] (``t=None``: always)."""
-        return t is None or self.start <= t
+        """True if stuck at time ``t`` [s].
+
+        ``t=None`` is allowed for a fault that is always active only; a timed
+        fault raises :class:`~uvms_opt.exceptions.ParameterError` (field ``t``).
+        """
+        if t is None:
+            if self.timed:
+                raise ParameterError(
+                    "t",
+                    f"the fault of actuator {self.actuator} starts at {self.start} s: "
+                    "give the time [s] it is asked at",
+                )
+            return True
+        return self.start <= t
 
 
 @dataclass(frozen=True)
@@ -88,6 +108,11 @@ class FaultMask:
     def __len__(self) -> int:
         return len(self.faults)
 
+    @property
+    def timed(self) -> bool:
+        """True if some fault starts at a time: :meth:`stuck` then needs ``t``."""
+        return any(f.timed for f in self.faults)
+
     def check(self, n_inputs: int) -> None:
         """ParameterError unless every actuator index is < ``n_inputs``."""
         for f in self.faults:
@@ -97,9 +122,11 @@ class FaultMask:
                 )
 
     def stuck(self, n_inputs: int, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Mask (n_inputs,) of the actuators stuck at ``t`` and their values (n_inputs,).
+        """Mask (n_inputs,) of the actuators stuck at ``t`` [s] and their values (n_inputs,).
 
-        ``t=None`` takes every fault as active. Values of free actuators are 0.
+        ``t=None`` only when no fault is timed (:attr:`timed`); otherwise
+        :class:`~uvms_opt.exceptions.ParameterError` (field ``t``). Values of
+        free actuators are 0.
         """
         self.check(n_inputs)
         mask = np.zeros(n_inputs, dtype=bool)

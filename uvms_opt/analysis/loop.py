@@ -40,21 +40,19 @@ pseudo-inverse allocator is supported (a QP's active set makes F piecewise).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..allocation.pseudo_inverse import PseudoInverseAllocator
 from ..control.base import Reference
-from ..control.config import build_controller
 from ..control.tracking import TrackingController
 from ..estimation.base import StateEstimate
 from ..estimation.ekf import ExtendedKalmanFilter
 from ..exceptions import ParameterError
 from ..model.integration import integrate_period
-from ..model.uvms import UVMSModel
-from ..planning.planner import COORDINATES, VELOCITIES, build_planner
-from ..sim.plant import Plant, actuation_parameters
+from ..planning.planner import COORDINATES, VELOCITIES
+from ..sim.components import OfflinePlan, build_estimator
+from ..sim.method import Method, build_method
 from ..sim.result import SimulationResult
 from ..sim.scenario import Scenario
 from .estimator import EstimatorLinearization, ekf_linearization
@@ -174,16 +172,25 @@ class LoopLinearization:
 class SampledLoop:
     """The harness's control period as a map of the loop state (module docstring).
 
+    Built from the same assembly as the run (:func:`uvms_opt.sim.build_method`):
+    the same plant, nominal model, plan, reference samples, controller and
+    allocator, and an EKF of the same registry entry.
+
     Parameters
     ----------
     scenario
         The scenario (plant, gains, sensors, plan).
     planner, controller
-        Components by name, as :func:`uvms_opt.sim.simulate` takes them
-        (allocator: the pseudo-inverse only).
+        Components by name, as :func:`uvms_opt.sim.simulate` takes them; the
+        planner one planned before the run (allocator: the pseudo-inverse only).
     estimator
         ``"ekf"`` or ``"exact"`` (no estimator block: the controller sees the
         true state).
+
+    Attributes
+    ----------
+    method
+        The assembled method (never run: its parts are the map's).
     """
 
     def __init__(
@@ -199,30 +206,26 @@ class SampledLoop:
             )
         self.scenario = scenario
         self.dt = scenario.dt
-        nominal = actuation_parameters(scenario.parameters, scenario.plant)
-        self.model = UVMSModel(nominal)
-        xi0, zeta0 = self.model.initial_state()
-        # the plant's parameters draw from the run's generator first, as in the harness
-        rng = np.random.default_rng(scenario.seed)
-        self.plant = Plant.from_config(nominal, scenario.plant, self.dt, rng, xi0, zeta0)
-        self.allocator = PseudoInverseAllocator(self.model.thrusters)
-        self.controller = build_controller(controller, self.model, scenario.controller, self.dt)
-        planner_obj = build_planner(self.model, replace(scenario.planner, variant=planner), xi0)
-        self.plan = planner_obj.run(xi0, scenario.duration)
-        traj = planner_obj.trajectory.evaluate_many(self.plan.time)
-        self._ref_position = np.asarray(traj.position)
-        self._ref_rotation = np.ascontiguousarray(traj.rotation)
-        self._ref_velocity = np.asarray(traj.velocity)
-        self._ref_acceleration = np.asarray(traj.acceleration)
-        self._ekf_config = scenario.estimator_for(controller)
-        self._ekf_variance = (
-            np.maximum(scenario.sensors.noise.sigma, self._ekf_config.sigma_floor) ** 2
+        self.method: Method = build_method(
+            scenario, planner, controller, "pinv", estimator, warm=False
         )
-        self._augment = controller == "hinf_ekf" or self._ekf_config.augment
-        self.ekf: ExtendedKalmanFilter | None = None
-        if estimator == "ekf":
-            self.ekf = self._new_ekf(xi0)
+        method = self.method
+        if not isinstance(method.source, OfflinePlan):
+            raise ParameterError(
+                "planner", f"the sampled loop needs a plan made before the run, not {planner!r}"
+            )
+        self.model = method.model
+        self.plant = method.plant
+        self.allocator = method.allocator
+        self.controller = method.controller
+        self.plan = method.source.plan
+        self.samples = method.samples
+        self._controller = controller
+        self._estimator = estimator
+        xi0 = self.plant.xi.copy()
+        self.ekf: ExtendedKalmanFilter | None = self._new_ekf(xi0)
         self.idc = self.controller.idc if isinstance(self.controller, TrackingController) else None
+        self._no_delta = np.zeros(self.model.n_dof)
         m = self.model.n_dof
         sizes = [("xi", m), ("zeta", m), ("thrust", self.model.thrusters.n_thrusters)]
         if self.ekf is not None:
@@ -240,10 +243,15 @@ class SampledLoop:
         self.n_states = start
         """Size n_s of the loop state."""
 
-    def _new_ekf(self, xi0: np.ndarray) -> ExtendedKalmanFilter:
-        """The harness's filter: R from the sensor σ (floored), started at ξ0."""
-        cfg = self._ekf_config
-        return cfg.build(self.model, self.dt, self._ekf_variance, self._augment, xi0)
+    def _new_ekf(self, xi0: np.ndarray) -> ExtendedKalmanFilter | None:
+        """The run's estimator (registry entry, R from the sensor σ floored), started at ξ0."""
+        needs = tuple(getattr(self.controller, "needs", ()))
+        est = build_estimator(
+            self._estimator, self.model, self.scenario, self._controller, needs, xi0
+        )
+        if est is not None and not isinstance(est, ExtendedKalmanFilter):
+            raise ParameterError("estimator", "the sampled loop linearizes an EKF only")
+        return est
 
     # ---------------------------------------------------------------- layout
     @property
@@ -316,10 +324,7 @@ class SampledLoop:
         n = self.plan.time.shape[0]
         if duration is not None:
             n = min(n, round(duration / self.dt) + 1)
-        nominal = self.model.params
-        xi0, zeta0 = self.model.initial_state()
-        rng = np.random.default_rng(self.scenario.seed)
-        plant = Plant.from_config(nominal, self.scenario.plant, self.dt, rng, xi0, zeta0)
+        plant = self.method.new_plant()
         bias = np.asarray(self.scenario.sensors.noise.mean, dtype=float)
         ekf = self._new_ekf(plant.xi + bias) if self.ekf is not None else None
         self.controller.reset()
@@ -347,7 +352,7 @@ class SampledLoop:
                 estimate = ekf.correct(z) if k == 0 else ekf.step(z, tau_prev)
                 x_prev = ekf.state
             out = self.controller.compute(t, estimate, self._reference(k), tau_prev)
-            alloc = self.allocator.allocate(out.u_c)
+            alloc = self.allocator.allocate(out.u_c, t)
             tau_prev = alloc.tau
             plant.step(t, alloc.f_td)
             if not (np.isfinite(plant.xi).all() and np.isfinite(plant.zeta).all()):
@@ -359,10 +364,8 @@ class SampledLoop:
     # ---------------------------------------------------------------- the map
     def _reference(self, k: int) -> Reference:
         p = self.plan
-        return Reference(
-            p.xi[k], p.zeta[k], p.zeta_dot[k], self._ref_position[k], self._ref_rotation[k],
-            self._ref_velocity[k], self._ref_acceleration[k],
-        )  # fmt: skip
+        t = float(p.time[k])
+        return self.samples.reference(k, self.method.source.reference(k, t, self._no_delta))
 
     def _ekf_rk4(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.ekf is None:
@@ -428,7 +431,7 @@ class SampledLoop:
             )  # fmt: skip
             self.idc.delta_hat = s[b["delta_hat"]].copy()
         ctrl_out = self.controller.compute(t, estimate, self._reference(k), tau_prev)
-        alloc = self.allocator.allocate(ctrl_out.u_c)
+        alloc = self.allocator.allocate(ctrl_out.u_c, t)
         pl = self.plant
         r = integrate_period(
             pl.model, t, xi, zeta, thrust, alloc.f_td, self.dt, pl.substeps, pl.current

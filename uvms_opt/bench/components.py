@@ -62,8 +62,7 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
     from ..planning import Configuration, PlannerConfig, build_planner, load_scenario
     from ..planning.hqp import HQPSettings, build_hqp_planner, solve_stack
     from ..planning.planner import integrate_configuration
-    from ..sim import load, simulate
-    from ..sim.plant import Plant, actuation_parameters
+    from ..sim import build_method, load, simulate
 
     rng = np.random.default_rng(7)
     sc = load_scenario("line")
@@ -183,11 +182,9 @@ def step_timings(calls: int = 3000, progress: Callable[[str], None] | None = Non
         ("allocation: QP (daqp native)", lambda: qp.allocate(nu2())),
     ]
 
-    # --- plant integration: one control period of the true plant
+    # --- plant integration: one control period of the true plant (the run's assembly)
     scn = load("line")
-    params = actuation_parameters(scn.parameters, scn.plant)
-    x0, z0 = model.initial_state()
-    plant = Plant.from_config(params, scn.plant, scn.dt, np.random.default_rng(0), x0, z0)
+    plant = build_method(scn, warm=False).plant
     f_cmd = _cycle(list(np.ascontiguousarray(run.f_command)))
     clock = {"t": 0.0}
 

@@ -1,25 +1,20 @@
 """Record the QPs the library builds in a closed-loop run, and save them as a problem set.
 
-:func:`record` runs :func:`uvms_opt.sim.simulate` inside :class:`Recorder`, a
-context manager that, *while it is active and only then*, wraps (monkeypatches
-at runtime, restored on exit) these library functions:
+:func:`record` runs a method (:func:`uvms_opt.sim.build_method`) with a
+:class:`Recorder`, an :class:`~uvms_opt.sim.Observer` that records:
 
-* ``QPAllocator.allocate`` — before each call, ``build_problem(u_c, t)`` (the
-  very QP the allocator solves, ``build_problem`` reads the state and changes
-  nothing) is recorded, origin ``"allocation"``;
-* ``uvms_opt.planning.hqp.build_level`` / ``build_weighted`` /
-  ``build_relaxation`` — each problem built is recorded, origin
-  ``"hqp level k"`` (``"hqp level k polish"`` for the proximal re-solve),
-  ``"hqp weighted"``, ``"hqp relaxation"``;
-* ``uvms_opt.planning.hqp._cascade`` — the compiled pass that answers the
-  levels whose unconstrained optimum is feasible without building their
-  problem — is made to answer none, so that every level goes through
-  ``build_level`` and its QP is recorded. The levels are then answered by
-  the same kernel (:func:`~uvms_opt.planning.hqp._level_qp`, the problem's
-  ``unconstrained``) with the same operations: the plan is unchanged
+* each period, just before the allocator runs, the QP the allocator is about
+  to solve (``QPAllocator.build_problem(u_c, t)``, which reads its state and
+  changes nothing), origin ``"allocation"``;
+* every QP the online HQP planner builds (its ``observer`` hook,
+  :data:`uvms_opt.planning.hqp.ProblemObserver`), origin ``"hqp level k"``
+  (``"hqp level k polish"`` for the proximal re-solve), ``"hqp weighted"``,
+  ``"hqp relaxation"``. With a problem observer the planner builds every
+  strict level as a problem (its compiled pass for the levels whose
+  unconstrained optimum is feasible builds none), with the same plan
   (``tests/test_bench.py`` checks it), only slower.
 
-Nothing in the library is edited. Recorded problems with a non-finite entry
+Nothing in the library is patched. Recorded problems with a non-finite entry
 are skipped (counted in :attr:`Recorder.skipped`).
 
 **File format** (:func:`save_problems` / :func:`load_problems`): a folder with
@@ -42,7 +37,7 @@ from __future__ import annotations
 import io
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +46,7 @@ import qpsolvers
 from scipy import sparse
 
 from ..io import atomic_write_bytes, atomic_write_json
+from ..sim.method import Method, Observer
 
 __all__ = [
     "FIELDS",
@@ -190,115 +186,73 @@ class QPRecord:
         }  # fmt: skip
 
 
-@dataclass
-class Recorder:
-    """Collects the QPs built while active (a context manager; see the module docstring).
+class Recorder(Observer):
+    """Collects the QPs a run builds (an observer of :meth:`uvms_opt.sim.Method.run`).
+
+    Parameters
+    ----------
+    scenario
+        Scenario name stored with each record (default: the run's).
 
     Attributes
     ----------
-    scenario
-        Scenario name stored with each record.
     records
         The problems recorded, in build order.
     skipped
-        Problems not recorded (a non-finite entry).
+        Problems not recorded (a non-finite entry, or a build that failed).
     """
 
-    scenario: str = ""
-    records: list[QPRecord] = field(default_factory=list)
-    skipped: int = 0
-    _step: int = 0
-    _t: float = float("nan")
-    _undo: list[Callable[[], None]] = field(default_factory=list)
+    def __init__(self, scenario: str = "") -> None:
+        self.scenario = scenario
+        self.records: list[QPRecord] = []
+        self.skipped = 0
+        self._pending: list[tuple[qpsolvers.Problem, str]] = []
+        self._allocator: Any = None
+        self._planner: Any = None
 
-    def add(self, problem: qpsolvers.Problem, origin: str, t: float | None = None) -> None:
-        """Record ``problem`` with ``origin`` at the current step (time ``t`` [s] if given)."""
-        tt = self._t if t is None else float(t)
-        rec = QPRecord.of(
-            problem, f"p{len(self.records):06d}", origin, self.scenario, self._step, tt
-        )
+    def add(self, problem: qpsolvers.Problem, origin: str, step: int, t: float) -> None:
+        """Record ``problem`` with ``origin`` at control period ``step``, time ``t`` [s]."""
+        rec = QPRecord.of(problem, f"p{len(self.records):06d}", origin, self.scenario, step, t)
         if rec.finite():
             self.records.append(rec)
         else:
             self.skipped += 1
 
-    def _patch(self, owner: Any, name: str, wrapper: Callable[..., Any]) -> None:
-        original = getattr(owner, name)
-        setattr(owner, name, wrapper(original))
-        self._undo.append(lambda: setattr(owner, name, original))
+    def _planned(self, problem: qpsolvers.Problem, origin: str) -> None:
+        # built while the period is planned, before its number is handed out: kept until then
+        self._pending.append((problem, origin))
 
-    def __enter__(self) -> Recorder:
-        from ..allocation.qp import QPAllocator
-        from ..planning import hqp
+    def start(self, method: Method) -> None:
+        """Hook the planner's problem observer; note the allocator."""
+        if not self.scenario:
+            self.scenario = method.scenario.name
+        self._allocator = method.allocator if hasattr(method.allocator, "build_problem") else None
+        planner = method.source.planner
+        if hasattr(planner, "observer"):
+            self._planner = planner
+            planner.observer = self._planned
 
-        rec = self
-        dt_guess = 0.02
+    def before_allocation(self, k: int, t: float, u_c: np.ndarray) -> None:
+        """The period's planner problems, then the allocator's, stamped with k and t."""
+        for problem, origin in self._pending:
+            self.add(problem, origin, k, t)
+        self._pending.clear()
+        if self._allocator is None:
+            return
+        try:
+            problem = self._allocator.build_problem(u_c, t)
+        except Exception:  # never let recording change what the allocator does
+            self.skipped += 1
+        else:
+            self.add(problem, "allocation", k, t)
 
-        def allocate(original: Callable[..., Any]) -> Callable[..., Any]:
-            def wrapped(self: QPAllocator, u_c: np.ndarray, t: float | None = None) -> Any:
-                if t is not None:
-                    rec._t = float(t)
-                    rec._step = round(float(t) / dt_guess)
-                try:
-                    problem = self.build_problem(u_c, t)
-                except Exception:  # never let recording change what the allocator does
-                    rec.skipped += 1
-                else:
-                    rec.add(problem, "allocation", t)
-                return original(self, u_c, t)
-
-            return wrapped
-
-        def build_stack(original: Callable[..., Any]) -> Callable[..., Any]:
-            def wrapped(self: Any, conf: Any, t: float, *args: Any, **kwargs: Any) -> Any:
-                nonlocal dt_guess
-                dt_guess = float(self.dt)
-                rec._t = float(t)
-                rec._step = round(float(t) / dt_guess)
-                return original(self, conf, t, *args, **kwargs)
-
-            return wrapped
-
-        def build_level(original: Callable[..., Any]) -> Callable[..., Any]:
-            def wrapped(stack: Any, k: int, *args: Any, **kwargs: Any) -> Any:
-                problem = original(stack, k, *args, **kwargs)
-                polish = kwargs.get("anchor") is not None or len(args) >= 5
-                rec.add(problem, f"hqp level {k}" + (" polish" if polish else ""))
-                return problem
-
-            return wrapped
-
-        def built(origin: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-            def wrap(original: Callable[..., Any]) -> Callable[..., Any]:
-                def wrapped(*args: Any, **kwargs: Any) -> Any:
-                    problem = original(*args, **kwargs)
-                    rec.add(problem, origin)
-                    return problem
-
-                return wrapped
-
-            return wrap
-
-        def no_cascade(original: Callable[..., Any]) -> Callable[..., Any]:
-            def wrapped(A_all: np.ndarray, b_all: np.ndarray, rows: np.ndarray,
-                        lb: np.ndarray, *args: Any) -> Any:  # fmt: skip
-                n, L = lb.shape[0], rows.shape[0]
-                zeros = np.zeros(L, dtype=np.int64)
-                return 0, np.zeros(n), np.eye(n), zeros, zeros.copy()
-
-            return wrapped
-
-        self._patch(QPAllocator, "allocate", allocate)
-        self._patch(hqp.HierarchicalPlanner, "build_stack", build_stack)
-        self._patch(hqp, "build_level", build_level)
-        self._patch(hqp, "build_weighted", built("hqp weighted"))
-        self._patch(hqp, "build_relaxation", built("hqp relaxation"))
-        self._patch(hqp, "_cascade", no_cascade)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        while self._undo:
-            self._undo.pop()()
+    def finish(self, result: Any) -> None:
+        """Unhook the planner."""
+        if self._planner is not None:
+            self._planner.observer = None
+            self._planner = None
+        self.skipped += len(self._pending)
+        self._pending.clear()
 
 
 def record(
@@ -313,19 +267,20 @@ def record(
     scenario
         A :class:`~uvms_opt.sim.scenario.Scenario`.
     methods
-        (controller, planner, allocator) triples run with :func:`uvms_opt.sim.simulate`;
-        default the online HQP planner with QP allocation.
+        (controller, planner, allocator) triples, assembled with
+        :func:`uvms_opt.sim.build_method`; default the online HQP planner with
+        QP allocation.
     progress
         Receives one line per run.
     """
-    from ..sim import simulate
+    from ..sim import build_method
 
     out: list[QPRecord] = []
     for ctrl, planner, alloc in methods:
         if progress is not None:
             progress(f"recording {scenario.name}: {ctrl}_{planner}_{alloc} ...")
-        with Recorder(scenario.name) as rec:
-            simulate(scenario, planner, ctrl, alloc)
+        rec = Recorder(scenario.name)
+        build_method(scenario, planner, ctrl, alloc).run(observers=[rec])
         for r in rec.records:
             r.name = f"p{len(out):06d}"
             out.append(r)

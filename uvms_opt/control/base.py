@@ -5,7 +5,18 @@ a generalized-force command u_c (6+n,); an allocator (:mod:`uvms_opt.allocation`
 turns it into actuator commands. The generalized force actually applied over
 the previous period (after allocation and saturation) is passed back in, since
 a disturbance estimator must know what was applied, not what was asked for
-(SPEC §7).
+(docs/model.md §9).
+
+What a loop must respect (:meth:`uvms_opt.sim.Method.run` does):
+
+* one :meth:`Controller.compute` per control period, in time order, at
+  t_k = k·dt (IDC keeps the previous sample);
+* ``tau_prev``: the allocator's ``tau`` of the period before, zeros at k = 0;
+* the :class:`Reference` of sample k: the planner's ξ_d, ζ_d, ζ̇_d with
+  the end-effector reference p_Ed, R_Ed, ẋ_Ed, ẍ_Ed of the trajectory at t_k
+  (:class:`uvms_opt.sim.ReferenceSamples`);
+* a controller whose :attr:`Controller.needs` holds ``"disturbance
+  estimate"`` reads ``estimate.disturbance``: its estimator must carry one.
 """
 
 from __future__ import annotations
@@ -77,9 +88,19 @@ class ControlOutput:
 
 
 class Controller(ABC):
-    """A tracking controller sampled at the period ``dt`` [s]."""
+    """A tracking controller sampled at the period ``dt`` [s].
+
+    Attributes
+    ----------
+    dt
+        Control period [s].
+    needs
+        What it needs from the rest of the loop (``("disturbance estimate",)``:
+        an estimator with a lumped-disturbance state); empty by default.
+    """
 
     dt: float
+    needs: tuple[str, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:

@@ -1,21 +1,15 @@
-"""Controller settings from the scenario file (``[controller]``) and controllers by name.
+"""Controller settings from the scenario file (``[controller]``) and the controllers by name.
 
 The paper gives no values for k1, k2, K_E, T, ρ_max, ε or the fuzzy scales;
 the shipped scenarios hold the ones chosen in ``docs/model.md`` §9.
-
-=============  ==============================================================
-name           controller
-=============  ==============================================================
-``proposed``   law (20) + IDC (24)–(28) + fuzzy (30)–(31): the paper's method
-``idc``        law (20) + IDC, no fuzzy compensation (ablation)
-``ctc``        law (20) alone, δ̂ = 0 (computed torque; ablation)
-``hinf_ekf``   the H∞ baseline (42); needs the disturbance-augmented EKF
-=============  ==============================================================
+:data:`CONTROLLERS` holds the controllers a scenario, the CLI or
+:func:`uvms_opt.sim.build_method` choose by name (``uvms-opt simulate --help``
+lists them); a user's own registers there.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +17,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..model.uvms import UVMSModel
+from ..registry import Registry
 from ..validation import choice, number, table, vector
 from .base import Controller
 from .fuzzy import FuzzyCompensator
@@ -30,15 +25,21 @@ from .hinf import HInfinityController, HInfinityDesign
 from .idc import InertialDelayControl
 from .tracking import EE_LAWS, TrackingController, TrackingGains
 
-__all__ = ["CONTROLLERS", "ControllerConfig", "build_controller"]
+__all__ = ["CONTROLLERS", "ControllerConfig", "ControllerFactory", "build_controller"]
 
-CONTROLLERS = ("proposed", "idc", "ctc", "hinf_ekf")
-"""Controller names accepted by :func:`build_controller`."""
+ControllerFactory = Callable[[UVMSModel, "ControllerConfig", float], Controller]
+"""``factory(model, config, dt)``: the controller on the nominal ``model`` with the
+scenario's gains ``config`` at the control period ``dt`` [s]."""
+
+CONTROLLERS: Registry[ControllerFactory] = Registry("controller")
+"""The controllers by name (:class:`~uvms_opt.registry.Registry` of
+:data:`ControllerFactory`); an entry's ``needs`` says what it needs from the
+estimator (``"disturbance estimate"``: a lumped-disturbance state)."""
 
 
 @dataclass(frozen=True, eq=False)
 class ControllerConfig:
-    """Gains of every controller of a scenario (SPEC §7).
+    """Gains of every controller of a scenario (docs/model.md §9).
 
     Attributes
     ----------
@@ -93,15 +94,39 @@ class ControllerConfig:
         return cls(gains, number(c, "T", 1e-4, 100.0, p), fuzzy, hinf)
 
 
+@CONTROLLERS.register("proposed")
+def _proposed(model: UVMSModel, config: ControllerConfig, dt: float) -> Controller:
+    """Law (20) + IDC (24)-(28) + fuzzy compensator (30)-(31): the paper's method."""
+    idc = InertialDelayControl(config.T, dt, model.n_dof)
+    return TrackingController(model, config.gains, dt, idc, config.fuzzy)
+
+
+@CONTROLLERS.register("idc")
+def _idc_only(model: UVMSModel, config: ControllerConfig, dt: float) -> Controller:
+    """Law (20) + IDC, no fuzzy compensation (ablation)."""
+    idc = InertialDelayControl(config.T, dt, model.n_dof)
+    return TrackingController(model, config.gains, dt, idc, None)
+
+
+@CONTROLLERS.register("ctc")
+def _computed_torque(model: UVMSModel, config: ControllerConfig, dt: float) -> Controller:
+    """Law (20) alone with no disturbance estimate (computed torque; ablation)."""
+    return TrackingController(model, config.gains, dt, None, None)
+
+
+@CONTROLLERS.register("hinf_ekf", needs=("disturbance estimate",))
+def _hinf_ekf(model: UVMSModel, config: ControllerConfig, dt: float) -> Controller:
+    """The H-infinity baseline (42), on the augmented EKF's disturbance estimate."""
+    g = config.gains
+    return HInfinityController(model, g.k1, g.k2, config.hinf, dt)
+
+
 def build_controller(
     name: str, model: UVMSModel, config: ControllerConfig, dt: float
 ) -> Controller:
-    """The controller ``name`` (one of :data:`CONTROLLERS`) on the nominal ``model``."""
-    g = config.gains
-    if name == "hinf_ekf":
-        return HInfinityController(model, g.k1, g.k2, config.hinf, dt)
-    if name not in CONTROLLERS:
-        raise ParameterError("controller", f"expected one of {list(CONTROLLERS)}, got {name!r}")
-    idc = InertialDelayControl(config.T, dt, model.n_dof) if name != "ctc" else None
-    fuzzy = config.fuzzy if name == "proposed" else None
-    return TrackingController(model, g, dt, idc, fuzzy)
+    """The controller ``name`` of :data:`CONTROLLERS` on the nominal ``model``.
+
+    An unknown name raises :class:`~uvms_opt.exceptions.ParameterError`
+    (field ``controller``) listing the known ones.
+    """
+    return CONTROLLERS[name].factory(model, config, dt)

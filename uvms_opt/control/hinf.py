@@ -1,4 +1,4 @@
-r"""The H∞-EKF baseline (42), after the paper's reference [23] (SPEC §7).
+r"""The H∞-EKF baseline (42), after the paper's reference [23] (docs/model.md §9).
 
 .. math::
 
@@ -154,6 +154,8 @@ class HInfinityController(Controller):
     K_h
         The H∞ feedback ``R^{-1} B_hᵀ X`` (6+n, 2(6+n)).
     """
+
+    needs = ("disturbance estimate",)  # τ̂_c: the augmented EKF's disturbance state
 
     def __init__(
         self,

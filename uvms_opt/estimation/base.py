@@ -4,6 +4,16 @@ One control period Δt of an estimator: :meth:`Estimator.predict` over the
 period with the generalized force that was applied during it, then
 :meth:`Estimator.correct` with the measurement that arrives at its end
 (``None`` when it does not arrive: the estimate is the prediction).
+
+What a loop must respect (:meth:`uvms_opt.sim.Method.run` does):
+
+* at k = 0 only :meth:`~Estimator.correct` with z_0 (nothing was applied
+  yet; the EKF of :func:`uvms_opt.sim.build_method` starts at ξ̂ = z_0,
+  ζ̂ = 0, so the correction keeps it there); from k = 1 on,
+  :meth:`~Estimator.step` with z_k (or None) and the τ the *allocator*
+  realized over the past period (``AllocationResult.tau``), not the
+  controller's u_c;
+* one call per control period of length ``dt``, in time order.
 """
 
 from __future__ import annotations

@@ -1,6 +1,17 @@
-"""Simulation: scenarios, the true plant, the harness, results and metrics."""
+"""Simulation: scenarios, the true plant, the loop assembled from named parts, results, metrics."""
 
-from .harness import ALLOCATORS, ESTIMATORS, PLANNERS, method_name, simulate
+from .components import (
+    ALLOCATORS,
+    ESTIMATORS,
+    PLANNERS,
+    OfflinePlan,
+    OnlineHQP,
+    PlannedState,
+    ReferenceSamples,
+    ReferenceSource,
+)
+from .harness import simulate
+from .method import Method, Observer, Period, build_method, method_name, nominal_model
 from .metrics import METRIC_UNITS, metrics
 from .plant import Plant, actuation_parameters, plant_parameters
 from .result import SimulationResult
@@ -11,16 +22,26 @@ __all__ = [
     "ESTIMATORS",
     "METRIC_UNITS",
     "PLANNERS",
+    "Method",
+    "Observer",
+    "OfflinePlan",
+    "OnlineHQP",
+    "Period",
+    "PlannedState",
     "Plant",
     "PlantConfig",
+    "ReferenceSamples",
+    "ReferenceSource",
     "Scenario",
     "SensorConfig",
     "SimulationResult",
     "actuation_parameters",
+    "build_method",
     "ideal_plant",
     "load",
     "method_name",
     "metrics",
+    "nominal_model",
     "plant_parameters",
     "simulate",
 ]

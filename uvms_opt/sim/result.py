@@ -65,7 +65,9 @@ class SimulationResult:
     message
         Why it diverged, or empty.
     wall_time
-        Wall time of the whole run [s], planning included.
+        Wall time of the assembly (planning included) and the loop [s], after a
+        warm-up of the same parts in the process (:func:`~.method.build_method`):
+        the numba kernels' compilation is not in it.
     config
         The resolved scenario table and the method (JSON-ready).
     """

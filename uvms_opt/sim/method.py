@@ -1,0 +1,526 @@
+"""One method assembled from named parts, and the closed loop that runs it.
+
+:func:`build_method` turns a scenario and the chosen components (by name from
+the registries, or objects built by hand) into a :class:`Method`: the plant,
+the nominal model, the reference source and its samples, the estimator, the
+controller, the allocator and the run's random generator. :meth:`Method.run`
+is the harness's loop (docs/model.md §11, "One control period and the seed");
+:class:`Observer` hooks see each period without touching the library.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ..allocation.base import AllocationResult, Allocator
+from ..control.base import Controller, ControlOutput, Reference
+from ..control.config import CONTROLLERS, build_controller
+from ..estimation.base import Estimator, StateEstimate
+from ..exceptions import ConfigError, ParameterError
+from ..model.rotations import rotation_log
+from ..model.uvms import UVMSModel
+from ..planning.hqp import HierarchicalPlanner
+from ..planning.planner import KinematicPlanner
+from .components import (
+    ALLOCATORS,
+    ESTIMATORS,
+    PLANNERS,
+    OfflinePlan,
+    OnlineHQP,
+    ReferenceSamples,
+    ReferenceSource,
+    build_allocator,
+    build_estimator,
+    build_reference,
+)
+from .plant import Plant, actuation_parameters
+from .result import SimulationResult, allocate_result
+from .scenario import Scenario
+
+__all__ = [
+    "Method",
+    "Observer",
+    "Period",
+    "Progress",
+    "build_method",
+    "method_name",
+    "nominal_model",
+]
+
+_MAX_SPEED = 50.0  # ||ζ|| [m/s, rad/s] beyond which a run is declared diverged
+_MAX_PITCH = np.radians(80.0)
+
+Progress = Callable[[float], None]
+"""Called with the completed fraction in [0, 1] about every 10 % of a run."""
+
+
+def method_name(controller: str, planner: str, allocator: str = "pinv") -> str:
+    """``<controller>_<planner>``, with ``_<allocator>`` unless it is the pseudo-inverse."""
+    name = f"{controller}_{planner}"
+    return name if allocator == "pinv" else f"{name}_{allocator}"
+
+
+def nominal_model(scenario: Scenario) -> UVMSModel:
+    """The controller's model of ``scenario``: its UVMS with the ``[plant]`` actuation.
+
+    What components built by hand for :func:`build_method` are built on (no
+    uncertainty, payload or current: those are the plant's).
+    """
+    return UVMSModel(actuation_parameters(scenario.parameters, scenario.plant))
+
+
+@dataclass(frozen=True, eq=False)
+class Period:
+    """What one control period computed, handed to the observers.
+
+    Attributes
+    ----------
+    k, t
+        Sample index and t_k = k Δt [s].
+    xi, zeta
+        The true state at t_k (6+n,) (the plant's; read only).
+    z
+        The measurement z_k (6+n,), or None (lost).
+    estimate
+        What the controller was given (the estimator's, or the true state).
+    reference
+        The reference at t_k (planned ξ_d, ζ_d, ζ̇_d and the end-effector's).
+    planner_status
+        The reference source's status of the sample.
+    control
+        The controller's output (u_c, u, δ̂, errors).
+    allocation
+        The allocator's result (F_td, τ, saturation, status).
+    tau_prev
+        τ applied over [t_k−1, t_k] (6+n,) [N, N·m]: the controller's and the
+        estimator's input (zeros at k = 0).
+    delta_prev
+        The disturbance estimate δ̂ of the period before (6+n,) [N, N·m]: the
+        reference source's input (zeros at k = 0).
+    """
+
+    k: int
+    t: float
+    xi: np.ndarray
+    zeta: np.ndarray
+    z: np.ndarray | None
+    estimate: StateEstimate
+    reference: Reference
+    planner_status: str
+    control: ControlOutput
+    allocation: AllocationResult
+    tau_prev: np.ndarray
+    delta_prev: np.ndarray
+
+
+class Observer:
+    """Watches a run: :meth:`Method.run` calls these hooks; each is a no-op here.
+
+    Subclass and override what you need. Any callable ``f(period)`` passed to
+    :meth:`Method.run` is an observer too (its :meth:`period` hook). An
+    observer must not change the arrays it is handed, nor the components'
+    state; reading them (and calling methods that only read, such as
+    ``QPAllocator.build_problem``) leaves the run bit-identical.
+    """
+
+    def start(self, method: Method) -> None:
+        """Before the first period, with the assembled method."""
+
+    def before_allocation(self, k: int, t: float, u_c: np.ndarray) -> None:
+        """Each period, after the controller and before the allocator.
+
+        The allocator's next call changes what it keeps between calls: what it
+        is about to solve can be read here (``QPAllocator.build_problem(u_c, t)``).
+        """
+
+    def period(self, period: Period) -> None:
+        """Each period, after the allocation and before the plant's step."""
+
+    def finish(self, result: SimulationResult) -> None:
+        """After the run, with its result."""
+
+
+class _Callback(Observer):
+    def __init__(self, f: Callable[[Period], object]) -> None:
+        self.f = f
+
+    def period(self, period: Period) -> None:
+        self.f(period)
+
+
+def _observer(o: Observer | Callable[[Period], object]) -> Observer:
+    if isinstance(o, Observer):
+        return o
+    if callable(o):
+        return _Callback(o)
+    raise ParameterError("observers", f"expected an Observer or a callable, got {o!r}")
+
+
+@dataclass(eq=False)
+class Method:
+    """A runnable method: every part of one closed-loop run, built and wired.
+
+    Built by :func:`build_method`; :meth:`run` runs it once (its parts keep
+    state between periods: build a new one to run again).
+
+    Attributes
+    ----------
+    name
+        ``<controller>_<planner>[_<allocator>]`` (:func:`method_name`).
+    scenario
+        The scenario.
+    components
+        The name of each part (``planner``, ``controller``, ``allocator``,
+        ``estimator``; a class name for a part built by hand).
+    model
+        The nominal model the controller, estimator, planner and allocator use.
+    plant
+        The true plant, at the initial state.
+    source
+        The reference source (:class:`~.components.OfflinePlan` or
+        :class:`~.components.OnlineHQP`).
+    samples
+        The end-effector reference at the run's samples.
+    estimator
+        The estimator, or None (the controller sees the true state).
+    controller, allocator
+        The controller and the allocator.
+    rng
+        The run's generator, past the draws of the assembly.
+    z0
+        The first measurement z_0 (6+n,), drawn at the assembly (the EKF starts there).
+    initial_state
+        (ξ0, ζ0) (6+n,) of the plant and the plan.
+    build_time
+        Wall time of the assembly [s] (planning included, warm-up excluded).
+    """
+
+    name: str
+    scenario: Scenario
+    components: dict[str, str]
+    model: UVMSModel
+    plant: Plant
+    source: ReferenceSource
+    samples: ReferenceSamples
+    estimator: Estimator | None
+    controller: Controller
+    allocator: Allocator
+    rng: np.random.Generator
+    z0: np.ndarray
+    initial_state: tuple[np.ndarray, np.ndarray]
+    build_time: float = 0.0
+    _ran: bool = field(default=False, repr=False)
+
+    @property
+    def time(self) -> np.ndarray:
+        """The sample times t_k of the run (N,) [s]."""
+        return self.source.time
+
+    def new_plant(self) -> Plant:
+        """Another plant equal to :attr:`plant` at the start.
+
+        The same draws of a fresh generator seeded by the scenario: the plant draws first.
+        """
+        rng = np.random.default_rng(self.scenario.seed)
+        return _plant(self.model, self.scenario, rng, *self.initial_state)
+
+    def run(
+        self,
+        observers: Iterable[Observer | Callable[[Period], object]] = (),
+        progress: Progress | None = None,
+    ) -> SimulationResult:
+        """Run the closed loop and record it.
+
+        Parameters
+        ----------
+        observers
+            :class:`Observer` objects or callables of a :class:`Period`.
+        progress
+            Called with the completed fraction in [0, 1] about every 10 % of the run.
+
+        Returns
+        -------
+        SimulationResult
+            ``status == "diverged"`` (arrays cut there, the message says why)
+            when the state became non-finite or ran away.
+        """
+        if self._ran:
+            raise ConfigError("method", "a Method runs once; build_method() a new one")
+        self._ran = True
+        watchers = [_observer(o) for o in observers]
+        wall0 = _time.perf_counter()
+        model, plant, source, samples = self.model, self.plant, self.source, self.samples
+        est, ctrl, alloc, rng = self.estimator, self.controller, self.allocator, self.rng
+        noise, dropout = self.scenario.sensors.noise, self.scenario.sensors.dropout
+        position, rotation = samples.position, samples.rotation
+        velocity, acceleration = samples.velocity, samples.acceleration
+
+        n = source.time.shape[0]
+        m = model.n_dof
+        res = allocate_result(self.name, self.scenario.name, n, m, model.thrusters.n_inputs)
+        res.config = {
+            "scenario": dict(self.scenario.table),
+            "components": dict(self.components),
+            "seed": self.scenario.seed,
+        }
+        for w in watchers:
+            w.start(self)
+        z0 = self.z0
+        tau_prev = np.zeros(m)
+        delta_prev = np.zeros(m)  # the controller's latest disturbance estimate
+        B = model.thrusters.B
+        B_pinv = model.thrusters.B_pinv
+        report = max(1, n // 10)
+        status, message, last = "ok", "", n
+        for k in range(n):
+            t = float(source.time[k])
+            xi, zeta = plant.xi, plant.zeta
+            # --- record the true state and the disturbance the controller faces
+            res.time[k] = t
+            res.xi[k], res.zeta[k] = xi, zeta
+            res.f_delivered[k] = plant.f_td
+            res.tau_delivered[k] = B @ plant.f_td
+            zeta_dot = plant.acceleration(t)
+            res.delta_true[k] = model.inverse_dynamics(xi, zeta, zeta_dot) - tau_prev
+            rot_e, pos_e = plant.model.end_effector_pose(xi)
+            res.ee_position[k] = pos_e
+            res.ee_reference[k] = position[k]
+            res.ee_error_position[k] = math.dist(pos_e, position[k])
+            res.ee_error_orientation[k] = math.hypot(*rotation_log(rotation[k].T @ rot_e))
+            speed = math.sqrt(float(zeta @ zeta))
+            if (
+                not (np.isfinite(xi).all() and np.isfinite(speed))
+                or speed > _MAX_SPEED
+                or abs(xi[4]) > _MAX_PITCH
+            ):
+                status = "diverged"
+                message = (
+                    f"at t = {t:.2f} s: ||zeta|| = {speed:.3g}, pitch = {np.degrees(xi[4]):.1f} deg"
+                )
+                last = k  # sample k holds only the runaway state
+                break
+            # --- measure: the dropout draw (k >= 1), then the noise (unless lost)
+            lost = k > 0 and dropout > 0.0 and rng.random() < dropout
+            z = None if lost else (z0 if k == 0 else noise.measure(xi, rng))
+            res.measurement[k] = np.nan if z is None else z
+            # --- estimate, plan, control, allocate (timed)
+            c0 = _time.perf_counter()
+            if est is None:
+                estimate = StateEstimate(xi.copy(), zeta.copy())
+            elif k == 0:
+                estimate = est.correct(z)  # X̂_0 = z_0, ζ̂ = 0: nothing to predict yet
+            else:
+                estimate = est.step(z, tau_prev)
+            planned = source.reference(k, t, delta_prev)
+            xi_d, zeta_d = planned.xi, planned.zeta
+            ref = Reference(
+                xi_d, zeta_d, planned.zeta_dot, position[k], rotation[k],
+                velocity[k], acceleration[k],
+            )  # fmt: skip
+            out = ctrl.compute(t, estimate, ref, tau_prev)
+            if watchers:
+                for w in watchers:
+                    w.before_allocation(k, t, out.u_c)
+            a = alloc.allocate(out.u_c, t)
+            res.compute_time[k] = _time.perf_counter() - c0
+            # --- record what was computed
+            res.xi_hat[k], res.zeta_hat[k] = estimate.xi, estimate.zeta
+            res.xi_d[k], res.zeta_d[k] = xi_d, zeta_d
+            res.e[k], res.e_E[k] = out.e, out.e_E
+            res.u[k], res.u_c[k], res.delta_hat[k] = out.u, out.u_c, out.delta_hat
+            res.f_command[k] = a.f_td
+            res.f_demand[k] = B_pinv @ out.u_c
+            res.tau_applied[k] = a.tau
+            res.saturated[k] = a.saturated
+            res.allocation_status[k] = a.status
+            res.planner_status[k] = planned.status
+            if watchers:
+                p = Period(k, t, xi, zeta, z, estimate, ref, planned.status, out, a,
+                           tau_prev, delta_prev)  # fmt: skip
+                for w in watchers:
+                    w.period(p)
+            tau_prev = a.tau
+            delta_prev = out.delta_hat
+            # --- the plant over [t_k, t_k+1]
+            plant.step(t, a.f_td)
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n)
+        res.status, res.message = status, message
+        if last < n:
+            res.truncate(last)
+        res.wall_time = self.build_time + (_time.perf_counter() - wall0)
+        for w in watchers:
+            w.finish(res)
+        return res
+
+
+# ----------------------------------------------------------------------------- assembly
+_WARMED: set[tuple[str, str, str, str]] = set()
+_WARM_PERIODS = 3
+
+
+def _label(part: object, kind: str, registry: Any) -> str:
+    """The name a part is recorded under: its own, or its class's."""
+    if isinstance(part, str):
+        return registry.check(part)
+    return str(getattr(part, "name", None) or type(part).__name__)
+
+
+def build_method(
+    scenario: Scenario,
+    planner: str | KinematicPlanner | ReferenceSource = "c1",
+    controller: str | Controller = "proposed",
+    allocator: str | Allocator = "pinv",
+    estimator: str | Estimator = "ekf",
+    *,
+    initial_state: tuple[np.ndarray, np.ndarray] | None = None,
+    warm: bool = True,
+) -> Method:
+    """Assemble one method on ``scenario`` from named or hand-built parts.
+
+    The assembly, in the order of the run's random draws (docs/model.md §11):
+    the generator ``default_rng(scenario.seed)``; the nominal model
+    (:func:`nominal_model`); the allocator; the initial state; the plant (the
+    random uncertainty's signs); the reference source (the closed form plans
+    here) and its samples; the controller; the first measurement z_0; the
+    estimator, started at z_0.
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario (:func:`uvms_opt.sim.load`).
+    planner
+        A name of :data:`~.components.PLANNERS`; a
+        :class:`~uvms_opt.planning.HierarchicalPlanner` (planned online) or
+        another :class:`~uvms_opt.planning.KinematicPlanner` (planned
+        offline), built on :func:`nominal_model`; or a
+        :class:`~.components.ReferenceSource`.
+    controller
+        A name of :data:`~uvms_opt.control.CONTROLLERS` or a
+        :class:`~uvms_opt.control.Controller` (built with ``scenario.dt``).
+    allocator
+        A name of :data:`~.components.ALLOCATORS` or an
+        :class:`~uvms_opt.allocation.Allocator`.
+    estimator
+        A name of :data:`~.components.ESTIMATORS` or an
+        :class:`~uvms_opt.estimation.Estimator` (used as given; the loop
+        corrects it with z_0 at k = 0).
+    initial_state
+        (ξ0, ζ0) (6+n,) of the plant and the plan; default the model's
+        ``initial_state()`` (the parameter file's).
+    warm
+        Before the first assembly of these names in this process, run them
+        once untimed for a few periods, so that ``build_time`` and the result's
+        ``wall_time`` measure the run, not the numba kernels' compilation or
+        cache load. Parts built by hand are warmed with the default names.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name (field ``planner``, ``controller``, ``allocator`` or
+        ``estimator``, listing the known ones), or an estimator that does not
+        provide what the controller needs.
+    """
+    names = {
+        "planner": _label(planner, "planner", PLANNERS),
+        "controller": _label(controller, "controller", CONTROLLERS),
+        "allocator": _label(allocator, "allocator", ALLOCATORS),
+        "estimator": _label(estimator, "estimator", ESTIMATORS),
+    }
+    if warm:
+        _warm_up(scenario, planner, controller, allocator, estimator, initial_state)
+    t0 = _time.perf_counter()
+    rng = np.random.default_rng(scenario.seed)
+    dt = scenario.dt
+    model = nominal_model(scenario)
+    alloc = allocator if isinstance(allocator, Allocator) else build_allocator(
+        allocator, model, scenario
+    )  # fmt: skip
+    if initial_state is None:
+        xi0, zeta0 = model.initial_state()
+    else:
+        xi0, zeta0 = (np.array(x, dtype=float) for x in initial_state)
+        for label, x in (("initial_state xi", xi0), ("initial_state zeta", zeta0)):
+            if x.shape != (model.n_dof,) or not np.isfinite(x).all():
+                raise ParameterError(label, f"expected {model.n_dof} finite values")
+    plant = _plant(model, scenario, rng, xi0, zeta0)
+    source = _source(planner, model, scenario, xi0)
+    samples = ReferenceSamples.of(source)
+    ctrl = (
+        controller if isinstance(controller, Controller)
+        else build_controller(controller, model, scenario.controller, dt)
+    )  # fmt: skip
+    needs = tuple(getattr(ctrl, "needs", ()))
+    if isinstance(controller, str):
+        needs = tuple(dict.fromkeys((*CONTROLLERS[controller].needs, *needs)))
+    z0 = scenario.sensors.noise.measure(plant.xi, rng)
+    est = (
+        estimator if isinstance(estimator, Estimator)
+        else build_estimator(estimator, model, scenario, names["controller"], needs, z0)
+    )  # fmt: skip
+    name = method_name(names["controller"], names["planner"], names["allocator"])
+    return Method(
+        name, scenario, names, model, plant, source, samples, est, ctrl, alloc, rng, z0,
+        (xi0.copy(), np.array(zeta0, dtype=float)), build_time=_time.perf_counter() - t0,
+    )  # fmt: skip
+
+
+def _plant(
+    model: UVMSModel, scenario: Scenario, rng: np.random.Generator, xi0: np.ndarray,
+    zeta0: np.ndarray,
+) -> Plant:  # fmt: skip
+    """The true plant of ``scenario`` on the nominal ``model``'s parameters (draws first)."""
+    return Plant.from_config(model.params, scenario.plant, scenario.dt, rng, xi0, zeta0)
+
+
+def _source(
+    planner: str | KinematicPlanner | ReferenceSource,
+    model: UVMSModel,
+    scenario: Scenario,
+    xi0: np.ndarray,
+) -> ReferenceSource:
+    if isinstance(planner, str):
+        return build_reference(planner, model, scenario, xi0)
+    if isinstance(planner, HierarchicalPlanner):
+        return OnlineHQP(planner, xi0, scenario.duration)
+    if isinstance(planner, KinematicPlanner):
+        return OfflinePlan(planner, xi0, scenario.duration)
+    if isinstance(planner, ReferenceSource):
+        return planner
+    raise ParameterError(
+        "planner",
+        f"expected one of {list(PLANNERS)}, a KinematicPlanner or a ReferenceSource, "
+        f"got {planner!r}",
+    )
+
+
+def _warm_up(
+    scenario: Scenario,
+    planner: object,
+    controller: object,
+    allocator: object,
+    estimator: object,
+    initial_state: tuple[np.ndarray, np.ndarray] | None,
+) -> None:
+    """Run these parts' names once for a few periods, untimed (see :func:`build_method`)."""
+    key = (
+        planner if isinstance(planner, str) else "hqp"
+        if isinstance(planner, HierarchicalPlanner) else "c1",
+        controller if isinstance(controller, str) else "proposed",
+        allocator if isinstance(allocator, str) else "pinv",
+        estimator if isinstance(estimator, str) else "ekf",
+    )  # fmt: skip
+    if key in _WARMED:
+        return
+    short = replace(scenario, duration=(_WARM_PERIODS - 1) * scenario.dt)
+    try:
+        build_method(short, *key, initial_state=initial_state, warm=False).run()
+    except ParameterError:
+        return  # the real assembly reports it
+    _WARMED.add(key)
