@@ -64,7 +64,8 @@ def test_plan_bad_planner_writes_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["plan", "--scenario", "line", "--planner", "c3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "planner.variant" in err[0]
+    assert len(err) == 1 and err[0].startswith("uvms-opt: error: planner: expected one of")
+    assert "'hqp'" in err[0] and "'c3'" in err[0]
     assert not out.exists()
 
 
@@ -218,3 +219,80 @@ def test_compare_unknown_method_is_named(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uvms-opt: error: method:") and "fuzzy_c9" in err[0]
     assert not out.exists()
+
+
+# --- issue 14: help from the registries, plan with the HQP, outputs checked first ---------
+
+
+def test_simulate_help_lists_every_registered_part(capsys):
+    from uvms_opt.control import CONTROLLERS
+    from uvms_opt.sim import ALLOCATORS, ESTIMATORS, PLANNERS
+
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = capsys.readouterr().out
+    for reg in (PLANNERS, CONTROLLERS, ESTIMATORS, ALLOCATORS):
+        for entry in reg.values():
+            assert f"{entry.name}  " in text and entry.summary in text, entry.name
+    assert "[needs: disturbance estimate]" in text
+
+
+def test_plan_with_the_hqp(tmp_path, capsys):
+    src = _scenario_file(tmp_path, _short(_line_toml(), 2.0))
+    out = tmp_path / "out"
+    assert main(["plan", "--scenario", str(src), "--planner", "hqp", "--out", str(out)]) == 0
+    s = json.loads((out / "plan.json").read_text())
+    assert s["planner"] == "hqp" and s["plan"]["status"] == "ok"
+    assert s["config"]["variant"] == "c1" and "hqp" in s
+    rows = (out / "plan.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 101  # the scenario's 2 s
+
+
+_BAD_OUT = {
+    "plan": ["plan"],
+    "simulate": ["simulate"],
+    "compare": ["compare", "--scenario", "line"],
+    "report": ["report", "all"],
+    "bench solvers": ["bench", "solvers"],
+    "bench step": ["bench", "step"],
+    "bench sim": ["bench", "sim"],
+}
+
+
+@pytest.mark.parametrize("command", list(_BAD_OUT))
+@pytest.mark.parametrize("where", ["a file", "inside a file"])
+def test_a_bad_out_fails_at_once_and_writes_nothing(tmp_path, capsys, command, where):
+    import time
+
+    afile = tmp_path / "taken"
+    afile.write_text("keep")
+    out = afile if where == "a file" else afile / "sub"
+    before = sorted(p.name for p in tmp_path.iterdir())
+    t0 = time.perf_counter()
+    assert main([*_BAD_OUT[command], "--out", str(out)]) == 2
+    assert time.perf_counter() - t0 < 1.0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uvms-opt: error: out: "), err
+    assert "Traceback" not in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert afile.read_text() == "keep"
+
+
+def test_an_output_file_name_taken_by_a_folder(tmp_path, capsys):
+    (tmp_path / "plan.json").mkdir()
+    assert main(["plan", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plan.json" in err[0] and "is a folder" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's")
+def test_an_unwritable_out_in_a_fresh_process(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "uvms_opt.cli", "simulate", "--out", "/proc/uvms-opt-out"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uvms-opt: error: out: "), lines
+    assert "cannot be written" in lines[0] and not proc.stdout

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from .common import output_folder
 
 __all__ = ["STEP_TARGETS_US", "add_parser", "run"]
 
@@ -52,7 +53,10 @@ def add_parser(sub: Any) -> None:
         b.add_argument("--out", required=True, metavar="DIR", help="output folder")
         b.add_argument("--quick", action="store_true", help="smoke test (seconds, not minutes)")
         if name in ("solvers", "sim"):
-            b.add_argument("--scenario", default="all", help="line, circle or all")
+            b.add_argument(
+                "--scenario", default="all",
+                help="line, circle, tight, fault, a scenario TOML path, or all (the four)",
+            )  # fmt: skip
         b.set_defaults(run=run)
 
 
@@ -111,9 +115,17 @@ def _fmt(x: Any, spec: str = ".1f") -> str:
     return format(x, spec)
 
 
+_FILES = {
+    "solvers": ("solvers.json", "solvers.md", "solvers.png"),
+    "step": ("step.json", "step.md"),
+    "sim": ("sim.json", "sim.md"),
+}
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark and write its files."""
-    out = Path(args.out)
+    folders = ("problems",) if args.bench == "solvers" else ()
+    out = output_folder(args.out, files=_FILES[args.bench], folders=folders)  # before computing
     if args.bench == "solvers":
         return _solvers(args, out)
     if args.bench == "step":

@@ -3,27 +3,34 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
-from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ..planning.config import SCENARIOS
-from ..sim import load
-from ..sim.compare import PAPER_METHODS, compare, markdown, parse_method
-from ..sim.figures import actuators_png, effort_png, errors_png, paths_png
-from ..sim.result import SimulationResult
-from ..sim.storage import save_run
+from .common import PAPER_METHODS_HELP, REGISTRIES_HELP, HelpFormatter, output_folder
 
 __all__ = ["add_parser", "run"]
+
+_KINDS = ("paths", "errors", "effort", "actuators")
 
 
 def add_parser(sub: Any) -> None:
     """Register the subcommand."""
-    p = sub.add_parser("compare", help="the paper's comparison (Table 6, Figures 6-13)")
-    p.add_argument("--scenario", default="all", help="line, circle, all, or a scenario TOML path")
+    p = sub.add_parser(
+        "compare",
+        help="the paper's comparison (Table 6, Figures 6-13)",
+        description="Run several methods on one or every shipped scenario; write\n"
+        "comparison.json, comparison.md, the figures and each run (runs/).",
+        epilog=f"Default --methods: {PAPER_METHODS_HELP}\n\n"
+        "A method is <controller>_<planner>[_<allocator>] (estimator: ekf) of:\n\n"
+        + REGISTRIES_HELP,
+        formatter_class=HelpFormatter,
+    )
     p.add_argument(
-        "--methods", default=",".join(PAPER_METHODS),
-        help="comma-separated <controller>_<planner>[_<allocator>] names",
+        "--scenario", default="all",
+        help="line, circle, tight, fault, all (the four), or a scenario TOML path",
+    )  # fmt: skip
+    p.add_argument(
+        "--methods",
+        help="comma-separated <controller>_<planner>[_<allocator>] names (default below)",
     )  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-series", action="store_true", help="skip the per-run Parquet files")
@@ -32,12 +39,23 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compare, then write ``comparison.json``, ``comparison.md``, figures and the runs."""
+    files = ["comparison.json", "comparison.md"]
+    out = output_folder(args.out, files=files, folders=("runs",))  # before anything runs
+    from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
+    from ..planning.config import SCENARIOS
+    from ..sim import load
+    from ..sim.compare import PAPER_METHODS, compare, markdown, parse_method
+    from ..sim.figures import actuators_png, effort_png, errors_png, paths_png
+    from ..sim.result import SimulationResult
+    from ..sim.storage import save_run
+
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     scenarios = [load(n) for n in names]  # validated before anything runs or is written
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    text = args.methods if args.methods is not None else ",".join(PAPER_METHODS)
+    methods = [m.strip() for m in text.split(",") if m.strip()]
     for m in methods:
         parse_method(m)
-    out = Path(args.out)
+    output_folder(out, files=[f"{s.name}_{k}.png" for s in scenarios for k in _KINDS])
     runs: dict[str, dict[str, SimulationResult]] = {}
 
     def keep(res: SimulationResult) -> None:
@@ -46,12 +64,12 @@ def run(args: argparse.Namespace) -> int:
             save_run(res, out / "runs")
 
     result = compare(scenarios, methods, progress=lambda line: print(line, flush=True), keep=keep)
+    figures = {"paths": paths_png, "errors": errors_png, "effort": effort_png,
+               "actuators": actuators_png}  # fmt: skip
     for name, by_method in runs.items():
-        for kind, fig in (
-            ("paths", paths_png), ("errors", errors_png),
-            ("effort", effort_png), ("actuators", actuators_png),
-        ):  # fmt: skip
-            atomic_write_bytes(out / f"{name}_{kind}.png", fig(by_method, f"{name}: {kind}"))
+        for kind in _KINDS:
+            png = figures[kind](by_method, f"{name}: {kind}")
+            atomic_write_bytes(out / f"{name}_{kind}.png", png)
     atomic_write_json(out / "comparison.json", result)
     atomic_write_text(out / "comparison.md", markdown(result))
     print(markdown(result))

@@ -1,28 +1,37 @@
-"""``uvms-opt plan``: run the paper's planner and write the plan and its figure."""
+"""``uvms-opt plan``: run a planner on a scenario and write the plan and its figure."""
 
 from __future__ import annotations
 
 import argparse
 import io
-from pathlib import Path
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from .. import __version__
-from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ..model import load_model
-from ..planning import PlannerConfig, build_planner, load_scenario
-from ..planning.figures import plan_figure_png
+from .common import PLANNERS_HELP, HelpFormatter, output_folder
 
 __all__ = ["add_parser", "run"]
+
+_FILES = ("plan.csv", "plan.json", "plan.png")
 
 
 def add_parser(sub: Any) -> None:
     """Register the subcommand."""
-    p = sub.add_parser("plan", help="plan the end-effector trajectory (closed form, SPEC §6)")
-    p.add_argument("--scenario", default="line", help="line, circle or a scenario TOML path")
-    p.add_argument("--planner", default="c1", help="c1 (proposed), c2 (comparative) or pinv")
+    p = sub.add_parser(
+        "plan",
+        help="plan the end-effector trajectory (closed form or HQP, docs/model.md §8)",
+        description="Plan on the planned state, before any run. The closed forms plan\n"
+        "exactly what `uvms-opt simulate` follows; hqp plans offline with no disturbance\n"
+        "estimate (in a run it plans each period with the controller's latest one).",
+        epilog=PLANNERS_HELP,
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument(
+        "--scenario", default="line",
+        help="line, circle, tight, fault, or a scenario TOML path (its duration is the horizon)",
+    )  # fmt: skip
+    p.add_argument("--planner", default="c1", help="a planner name (listed below; default c1)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(run=run)
 
@@ -36,36 +45,45 @@ def _csv(columns: dict[str, np.ndarray]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, then write ``plan.csv``, ``plan.json`` and ``plan.png`` into ``--out``."""
-    scenario = load_scenario(args.scenario)
-    config = PlannerConfig.from_scenario(scenario, variant=args.planner)
-    model = load_model(scenario.get("model"))  # the scenario's parameter file, if it names one
+    out = output_folder(args.out, files=_FILES)  # before anything is computed
+    from .. import __version__
+    from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
+    from ..planning.figures import plan_figure_png
+    from ..sim import load, nominal_model
+    from ..sim.components import PLANNERS, build_reference
+
+    PLANNERS.check(args.planner)
+    scenario = load(args.scenario)  # validated before anything is written
+    model = nominal_model(scenario)  # the scenario's parameter file, if it names one
+    xi0 = model.initial_state()[0]
     plans = {}
-    for variant in dict.fromkeys((config.variant, "c1", "c2")):
-        cfg = PlannerConfig.from_scenario(scenario, variant=variant)
-        print(f"planning {scenario.get('name', args.scenario)} with {variant} ...", flush=True)
-        plans[variant] = build_planner(model, cfg).run()
-    plan = plans[config.variant]
-    name = str(scenario.get("name", Path(str(args.scenario)).stem))
+    for name in dict.fromkeys((args.planner, "c1", "c2")):
+        print(f"planning {scenario.name} with {name} ...", flush=True)
+        plans[name] = build_reference(name, model, scenario, xi0).offline_plan()
+    plan = plans[args.planner]
+    variant = "c1" if args.planner == "hqp" else args.planner
+    config = replace(scenario.planner, variant=variant).to_record()
     summary: dict[str, Any] = {
         "uvms_opt": __version__,
-        "scenario": name,
-        "planner": config.variant,
+        "scenario": scenario.name,
+        "planner": args.planner,
         "plan": plan.summary(),
         "c1_vs_c2": {
             key: (plans["c1"].integrals()[key] - plans["c2"].integrals()[key])
             / plans["c2"].integrals()[key]
             for key in ("int_zeta_sq", "int_zeta_dot_sq")
         },
-        "config": config.to_record(),
-    }  # fmt: skip
-    png = plan_figure_png(plans, f"{name}: planned vehicle and joint motion")
-    out = Path(args.out)
+        "config": config,
+    }
+    if args.planner == "hqp":
+        summary["hqp"] = dict(scenario.table.get("planner", {}).get("hqp", {}))
+    png = plan_figure_png(plans, f"{scenario.name}: planned vehicle and joint motion")
     atomic_write_text(out / "plan.csv", _csv(plan.columns()))
     atomic_write_json(out / "plan.json", summary)
     atomic_write_bytes(out / "plan.png", png)
     s = plan.summary()
     print(
-        f"{config.variant}: {plan.status}; max |e_pos| {s['max_error_position_m'] * 1e3:.3f} mm, "
+        f"{args.planner}: {plan.status}; max |e_pos| {s['max_error_position_m'] * 1e3:.3f} mm, "
         f"int ||zeta||^2 {s['int_zeta_sq']:.4f}, int ||zeta_dot||^2 {s['int_zeta_dot_sq']:.4f}"
     )
     print(f"wrote {out / 'plan.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")

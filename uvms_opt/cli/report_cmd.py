@@ -1,14 +1,16 @@
-"""``uvms-opt report``: the stability and bandwidth report of a scenario's gains (SPEC §11)."""
+"""``uvms-opt report``: the stability and bandwidth report of a scenario's gains.
+
+docs/model.md §10 has the analysis.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import Any
 
 from ..exceptions import ParameterError
-from ..sim import load
+from .common import output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -22,7 +24,10 @@ def add_parser(sub: Any) -> None:
         help="stability and bandwidth report (error dynamics, IDC filter, EKF, sampled loop)",
     )
     p.add_argument("kind", choices=_KINDS, help="which report")
-    p.add_argument("--scenario", default="line", help="line, circle, or a scenario TOML path")
+    p.add_argument(
+        "--scenario", default="line",
+        help="line, circle, tight, fault, or a scenario TOML path",
+    )  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument(
         "--T-values",
@@ -34,7 +39,10 @@ def add_parser(sub: Any) -> None:
         "--points", type=int, default=20, help="linearization points along the path (>= 2)"
     )
     p.add_argument("--duration", type=float, help="shorten the runs to this many seconds")
-    p.add_argument("--controller", default="proposed", help="proposed (default) or idc")
+    p.add_argument(
+        "--controller", default="proposed",
+        help="proposed (default) or idc: the report analyses the IDC; the planner is c1",
+    )  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -52,7 +60,9 @@ def _t_values(text: str) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Analyse, then write ``report.html``, ``report.md``, ``report.json`` and the PNGs."""
+    out = output_folder(args.out, files=("report.html", "report.md", "report.json"))
     from ..analysis.report import build_report, write_report
+    from ..sim import load
 
     # everything is validated (and computed) before anything is written
     t_values = _t_values(args.T_values)
@@ -70,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario, changes)
     print(f"analysing {scenario.name} ({args.kind}) ...", flush=True)
     report = build_report(args.kind, scenario, t_values, args.points, args.controller)
-    paths = write_report(report, Path(args.out))
+    paths = write_report(report, out)
     s = report.data["summary"]
     for key, value in s.items():
         if not isinstance(value, dict):

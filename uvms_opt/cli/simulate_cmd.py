@@ -7,24 +7,33 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..sim import load, metrics, simulate
-from ..sim.harness import method_name
-from ..sim.storage import save_run
+from .common import REGISTRIES_HELP, HelpFormatter, output_folder
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> None:
     """Register the subcommand."""
-    p = sub.add_parser("simulate", help="run one method on a scenario (SPEC §9)")
+    p = sub.add_parser(
+        "simulate",
+        help="run one method on a scenario (docs/model.md §11)",
+        description="Assemble one method from named parts (planner, controller, estimator,\n"
+        "allocator), run it on the scenario's true plant and write its time series\n"
+        "(<scenario>_<method>.parquet) and its record (.json).",
+        epilog=REGISTRIES_HELP,
+        formatter_class=HelpFormatter,
+    )
     p.add_argument(
         "--scenario", default="line",
-        help="line, circle, a scenario TOML path, or a saved run's JSON (repeats it exactly)",
+        help="line, circle, tight, fault, a scenario TOML path, or a saved run's JSON "
+        "(repeats it exactly)",
     )  # fmt: skip
-    p.add_argument("--planner", help="c1, c2 or pinv (default c1, or the saved run's)")
-    p.add_argument("--controller", help="proposed, idc, ctc, hinf_ekf (default proposed)")
-    p.add_argument("--allocator", help="pinv (default)")
-    p.add_argument("--estimator", help="ekf (default) or exact")
+    for option, default in (("planner", "c1"), ("controller", "proposed"),
+                            ("allocator", "pinv"), ("estimator", "ekf")):  # fmt: skip
+        p.add_argument(
+            f"--{option}",
+            help=f"one of the {option}s below (default {default}, or the saved run's)",
+        )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(run=run)
 
@@ -44,20 +53,28 @@ def _saved_components(path: str) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, then write ``<scenario>_<method>.parquet`` and ``.json`` into ``--out``."""
+    out = output_folder(args.out)  # before anything is computed
+    from ..sim import build_method, load, metrics
+    from ..sim.storage import save_run
+
     scenario = load(args.scenario)  # validated before anything is written
     saved = _saved_components(args.scenario)
-    planner = args.planner or saved.get("planner", "c1")
-    controller = args.controller or saved.get("controller", "proposed")
-    allocator = args.allocator or saved.get("allocator", "pinv")
-    estimator = args.estimator or saved.get("estimator", "ekf")
-    name = method_name(controller, planner, allocator)
+    method = build_method(
+        scenario,
+        args.planner or saved.get("planner", "c1"),
+        args.controller or saved.get("controller", "proposed"),
+        args.allocator or saved.get("allocator", "pinv"),
+        args.estimator or saved.get("estimator", "ekf"),
+    )
+    name = method.name
+    output_folder(out, files=(f"{scenario.name}_{name}.parquet", f"{scenario.name}_{name}.json"))
     print(f"simulating {scenario.name}: {name} (seed {scenario.seed}) ...", flush=True)
 
     def tick(frac: float) -> None:
         print(f"  {100 * frac:3.0f} %", flush=True)
 
-    result = simulate(scenario, planner, controller, allocator, estimator, progress=tick)
-    pq, js = save_run(result, args.out)
+    result = method.run(progress=tick)
+    pq, js = save_run(result, out)
     m = metrics(result)
     print(
         f"{name}: {result.status}{' (' + result.message + ')' if result.message else ''}; "
