@@ -1,4 +1,4 @@
-"""Allocation (32): pseudo-inverse, then saturation (SPEC §7)."""
+"""Allocation (32): pseudo-inverse, then saturation (docs/model.md §9, "Allocation (32)")."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ class PseudoInverseAllocator(Allocator):
     (not realizable: B_v has a zero roll row) is dropped, and among the thrust
     vectors that realize the other five components the one of least 2-norm is
     taken. Saturation afterwards clips each actuator independently, which
-    changes the realized force's direction: that is what the QP allocator of
-    SPEC §11 avoids.
+    changes the realized force's direction: that is what the QP allocator
+    (:class:`~uvms_opt.allocation.QPAllocator`, docs/model.md §13) avoids.
     """
 
     def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:  # noqa: D102

@@ -1,4 +1,4 @@
-r"""QP thruster allocation (SPEC §11): least weighted effort, penalized residual, bounds.
+r"""QP thruster allocation (docs/model.md §13): least weighted effort, penalized residual, bounds.
 
 .. math::
 
@@ -8,7 +8,7 @@ r"""QP thruster allocation (SPEC §11): least weighted effort, penalized residua
 with :math:`B_a \in ℝ^{m_a×n}` the actuated rows of B (the zero roll row
 dropped: :math:`m_a = n = 5 + n_{joints}`), W = diag(weights) on F_td and
 S = w I (``slack_weight``). The slack is eliminated (``s = u_{c,a} − B_a F``):
-a box-only QP of n variables (the P3 problem of ``../shared/QP_BACKENDS.md``),
+a box-only QP of n variables (the allocation problems of ``docs/benchmarks.md``),
 
 .. math::
 
@@ -39,9 +39,9 @@ from .faults import Fault, FaultMask
 
 __all__ = ["QPAllocator"]
 
-#: Backends that use ``initvals`` through qpsolvers. proxqp is left out on purpose
-#: (warm-started solves reported SOLVED with wrong multipliers, QP_BACKENDS.md);
-#: quadprog, clarabel and piqp ignore a warm start, HiGHS warns about it.
+#: Backends that use ``initvals`` through qpsolvers. proxqp is left out on purpose (its
+#: warm starts are not reliable on these problems, docs/benchmarks.md); quadprog,
+#: clarabel and piqp ignore a warm start, HiGHS warns about it.
 _WARM_STARTED = frozenset({"daqp", "osqp", "scs"})
 
 
@@ -100,7 +100,7 @@ def _finish(
 
 
 class QPAllocator(Allocator):
-    r"""Thruster and joint-torque allocation by a QP (SPEC §11).
+    r"""Thruster and joint-torque allocation by a QP (docs/model.md §13).
 
     Parameters
     ----------
@@ -172,7 +172,7 @@ class QPAllocator(Allocator):
     effort, instead of clipping each actuator as (32) does, which changes the
     direction of the realized force.
 
-    **Rate bound.** The plant's lag (SPEC §9, :meth:`ThrusterModel.lag_step`)
+    **Rate bound.** The plant's lag (docs/model.md §11, :meth:`ThrusterModel.lag_step`)
     is :math:`T_{k+1} = T_k + a(ηF_k − T_k)`, :math:`a = 1 − e^{−Δt/T_c}`.
     If the command changes by at most Δ per period, the gap
     :math:`g_k = ηF_k − T_k` right after a change obeys
@@ -181,17 +181,16 @@ class QPAllocator(Allocator):
     ``Δ = a·lag_gap/η`` per period, thus keeps the delivered thrust within
     ``lag_gap`` of η × the command (from rest: ``reset(np.zeros(5+n))``) — of
     the force the allocator reports as realized (τ = B F_td, which the
-    disturbance estimator is told, SPEC §7). lag_gap = 20 N (1/6 of the
-    ±60 N range) gives Δ = 6.94 N per period (347 N/s) at Δt = 20 ms,
-    T_c = 50 ms; on the paper's line run the pseudo-inverse command changes by
-    a median 5 N and a p99 19.6 N per period on thrusters 1–2. The bound is
+    disturbance estimator is told, docs/model.md §9). lag_gap = 20 N (1/6 of
+    the ±60 N range) gives Δ = 6.94 N per period (347 N/s) at Δt = 20 ms,
+    T_c = 50 ms (what the paper's runs ask per period: docs/model.md §13). The bound is
     relative to the previous *command* of this allocator; the first call
     after construction or :meth:`reset` has none unless ``reset(f_prev)``
     gives one. It never overrides the box: a previous command outside the
     (shrunk) box moves to its nearest edge at once.
 
     **Faults.** A stuck actuator's bounds are its stuck value intersected
-    with its range ``[lower, upper]`` (SPEC §11); a value outside the range
+    with its range ``[lower, upper]`` (docs/model.md §13); a value outside the range
     makes the problem infeasible, reported as such.
 
     **Never outside the bounds.** The solver's point is accepted if it

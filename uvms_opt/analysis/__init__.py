@@ -1,8 +1,9 @@
-"""Analysis with python-control (SPEC §11): error dynamics (23), IDC bandwidth, EKF, whole loop.
+"""Analysis with python-control (docs/model.md §10): error dynamics (23), IDC, EKF, whole loop.
 
 Every function returns python-control systems (``StateSpace``,
 ``TransferFunction``) inside typed results, so a user continues in
-python-control; :mod:`.report` builds the stability and bandwidth report.
+python-control; :mod:`.stability` and :mod:`.idc_sweep` analyse a scenario, :mod:`.report`
+builds the stability and bandwidth report from them.
 """
 
 from .error_dynamics import (

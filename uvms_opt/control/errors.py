@@ -1,4 +1,4 @@
-"""The tracking errors (16)–(19): joint-space e, ė and end-effector e_E (SPEC §7)."""
+"""The tracking errors (16)–(19): joint-space e, ė and end-effector e_E (docs/model.md §9)."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ class TrackingErrors:
 def tracking_errors(
     model: UVMSModel, xi: np.ndarray, zeta: np.ndarray, reference: Reference
 ) -> TrackingErrors:
-    """Errors of the state (ξ, ζ) against ``reference`` (SPEC §7)."""
+    """Errors of the state (ξ, ζ) against ``reference``, as (16)–(18) read in docs/model.md §9."""
     r_b = rzyx(xi[3], xi[4], xi[5])
     r_bd = rzyx(reference.xi[3], reference.xi[4], reference.xi[5])
     e = np.empty(model.n_dof)

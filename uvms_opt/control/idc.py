@@ -12,7 +12,7 @@ residual of relative amplitude :math:`Tω/\sqrt{1 + T²ω²}`.
 The paper's closed form (28), :math:`\hat δ = T^{-1} M^*(\dot e + k_2 e + k_1 ∫e)
 + T^{-1} J^T k_E ∫e_E`, equals this filter only for constant :math:`M^*` and
 only if the force the law asked for is the force applied. Here the filter is
-realized on the momentum-like signal :math:`M^* ζ` (SPEC §7) with
+realized on the momentum-like signal :math:`M^* ζ` (docs/model.md §9) with
 τ = the generalized force actually applied after allocation and saturation:
 over each period :math:`[t_{k−1}, t_k]`,
 

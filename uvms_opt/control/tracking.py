@@ -9,7 +9,7 @@ with :math:`n^* = C^*\hat ζ + D^*\hat ζ + g^*` from the nominal model (which
 knows neither current nor payload). On the nominal plant the errors obey (23),
 :math:`\ddot e + k_2 \dot e + k_1 e + M^{*-1} J^T K_E e_E = M^{*-1} e_δ`.
 
-:math:`K_E` is scaled to the inertia (SPEC §7): with ``ee_scaling =
+:math:`K_E` is scaled to the inertia (docs/model.md §9): with ``ee_scaling =
 "operational"`` (default), :math:`K_E = Λ_E(\hat ξ)\, \mathrm{diag}(k_E)`
 with :math:`Λ_E = (J M^{*-1} J^T)^{-1}` the end-effector's operational-space
 inertia, so that :math:`k_E` [1/s²] is the stiffness the end-effector term
@@ -20,7 +20,7 @@ takes :math:`K_E = \mathrm{diag}(k_E)` [N/m, N·m/rad] as printed.
 **The end-effector position with priority** (``ee_law = "priority"``;
 docs/model.md §9). Roll is not actuated, so the force the law asks on roll is
 dropped by the allocator and the roll the plant takes moves the end-effector;
-with ``ee_law = "term"`` (default, SPEC §7's reading of (20)) the Jᵀ K_E e_E
+with ``ee_law = "term"`` (default, the reading of (20) as printed) the Jᵀ K_E e_E
 term has to take that back against the joint-space tracking of the roll-free
 plan, and on the ideal plant it leaves 10.9 mm. The priority law instead commands the
 end-effector position's acceleration exactly through the underactuated

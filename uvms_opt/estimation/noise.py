@@ -1,4 +1,4 @@
-"""Measurement noise on ξ (SPEC §9): Gaussian with a mean (bias) and a standard deviation."""
+"""Measurement noise on ξ (docs/model.md §11): Gaussian, a mean (bias) and a standard deviation."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ class MeasurementNoise:
 
 
 def paper_noise(n_joints: int = 3) -> MeasurementNoise:
-    """SPEC §9: position 0.01 ± 0.01 m, attitude 0.5 ± 0.5°, joints 0.05 ± 0.05°."""
+    """The paper's (§5.1): position 0.01 ± 0.01 m, attitude 0.5 ± 0.5°, joints 0.05 ± 0.05°."""
     per = np.concatenate(
         [np.full(3, 0.01), np.full(3, np.radians(0.5)), np.full(n_joints, np.radians(0.05))]
     )

@@ -69,7 +69,7 @@ class AddedMassCoefficients:
 
 @dataclass(frozen=True)
 class DragCoefficients:
-    """Quadratic-drag derivatives of the hull (Table A1, Y_v|v| as read in SPEC §2)."""
+    """Quadratic-drag derivatives of the hull (Table A1, Y_v|v| as read in docs/model.md §2)."""
 
     X_uu: float
     Y_vv: float
@@ -132,7 +132,7 @@ class VehicleParameters:
 
 @dataclass(frozen=True)
 class ThrusterParameters:
-    """Thruster geometry of Figure 5 and the actuator model of SPEC §9.
+    """Thruster geometry of Figure 5 and the actuator model (docs/model.md §4, §11).
 
     Attributes
     ----------
@@ -204,7 +204,7 @@ class LinkParameters:
 
 @dataclass(frozen=True)
 class ManipulatorParameters:
-    """The 3-DOF arm (Tables 3 and 4, SPEC §3).
+    """The arm (Tables 3 and 4, docs/model.md §2): n revolute joints and their links.
 
     Attributes
     ----------
@@ -252,7 +252,7 @@ class ManipulatorParameters:
 
 @dataclass(frozen=True)
 class PayloadParameters:
-    """A point payload at the end-effector origin (SPEC §5).
+    """A point payload at the end-effector origin (docs/model.md §4, §11).
 
     Attributes
     ----------
@@ -301,7 +301,7 @@ class UVMSParameters:
         Every inertia (masses, moments), added-mass, drag and lift parameter is
         multiplied by ``1 + relative`` (``rng`` is None) or by ``1 ± relative``
         with a sign drawn per parameter from ``rng``. Weight, buoyancy and
-        geometry are kept (SPEC §9).
+        geometry are kept (docs/model.md §5).
 
         Parameters
         ----------
@@ -339,7 +339,7 @@ class UVMSParameters:
             drag_coefficient=m.drag_coefficient * factor(),
             axial_coefficient=m.axial_coefficient * factor(),
         )
-        # The links' added mass scales with rho (SPEC §3); rho also sets nothing else.
+        # The links' added mass scales with rho (docs/model.md §4); rho sets nothing else.
         environment = replace(self.environment, rho=self.environment.rho * factor())
         return replace(self, vehicle=vehicle, manipulator=manipulator, environment=environment)
 
