@@ -6,7 +6,7 @@ On the nominal plant, with the whole command applied, the law (20) leaves
 
     \ddot e + K_2 \dot e + K_1 e + M^{*-1} J^T K_E e_E = M^{*-1} e_δ
 
-(SPEC §7). Around a configuration ξ the end-effector error is linear in e:
+(docs/model.md §9, §10). Around a configuration ξ the end-effector error is linear in e:
 ``e = [R_Bᵀ Δη1; body-frame rotation vector; Δq]`` has the units and frames
 of ζ (body-frame velocities integrated over a small step), and J maps ζ to
 ``[ṗ_E; ω_E]`` in NED, so :math:`e_E = J(ξ) e + O(|e|²)` (the attitude part
@@ -239,7 +239,7 @@ def channel_loops(
     Parameters
     ----------
     model
-        The nominal model; its thrusters give T_c and η (SPEC §9).
+        The nominal model; its thrusters give T_c and η (docs/model.md §11).
     gains
         k1, k2, K_E.
     xi
