@@ -46,7 +46,8 @@ import qpsolvers
 from scipy import sparse
 
 from ..io import atomic_write_bytes, atomic_write_json
-from ..sim.method import Method, Observer
+from ..sim.method import Method
+from ..sim.observer import Observer
 
 __all__ = [
     "FIELDS",

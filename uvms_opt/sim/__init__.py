@@ -11,8 +11,9 @@ from .components import (
     ReferenceSource,
 )
 from .harness import simulate
-from .method import Method, Observer, Period, build_method, method_name, nominal_model
+from .method import Method, build_method, method_name, nominal_model
 from .metrics import METRIC_UNITS, metrics
+from .observer import Observer, Period
 from .plant import Plant, actuation_parameters, plant_parameters
 from .result import SimulationResult
 from .scenario import PlantConfig, Scenario, SensorConfig, ideal_plant, load

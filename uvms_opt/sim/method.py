@@ -5,7 +5,7 @@ the registries, or objects built by hand) into a :class:`Method`: the plant,
 the nominal model, the reference source and its samples, the estimator, the
 controller, the allocator and the run's random generator. :meth:`Method.run`
 is the harness's loop (docs/model.md §11, "One control period and the seed");
-:class:`Observer` hooks see each period without touching the library.
+:class:`~.observer.Observer` hooks see each period without touching the library.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ..allocation.base import AllocationResult, Allocator
-from ..control.base import Controller, ControlOutput, Reference
+from ..allocation.base import Allocator
+from ..control.base import Controller, Reference
 from ..control.config import CONTROLLERS, build_controller
 from ..estimation.base import Estimator, StateEstimate
 from ..exceptions import ConfigError, ParameterError
@@ -39,19 +39,12 @@ from .components import (
     build_estimator,
     build_reference,
 )
+from .observer import Observer, Period, as_observer
 from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
 from .scenario import Scenario
 
-__all__ = [
-    "Method",
-    "Observer",
-    "Period",
-    "Progress",
-    "build_method",
-    "method_name",
-    "nominal_model",
-]
+__all__ = ["Method", "Progress", "build_method", "method_name", "nominal_model"]
 
 _MAX_SPEED = 50.0  # ||ζ|| [m/s, rad/s] beyond which a run is declared diverged
 _MAX_PITCH = np.radians(80.0)
@@ -73,93 +66,6 @@ def nominal_model(scenario: Scenario) -> UVMSModel:
     uncertainty, payload or current: those are the plant's).
     """
     return UVMSModel(actuation_parameters(scenario.parameters, scenario.plant))
-
-
-@dataclass(frozen=True, eq=False)
-class Period:
-    """What one control period computed, handed to the observers.
-
-    Attributes
-    ----------
-    k, t
-        Sample index and t_k = k Δt [s].
-    xi, zeta
-        The true state at t_k (6+n,) (the plant's; read only).
-    z
-        The measurement z_k (6+n,), or None (lost).
-    estimate
-        What the controller was given (the estimator's, or the true state).
-    reference
-        The reference at t_k (planned ξ_d, ζ_d, ζ̇_d and the end-effector's).
-    planner_status
-        The reference source's status of the sample.
-    control
-        The controller's output (u_c, u, δ̂, errors).
-    allocation
-        The allocator's result (F_td, τ, saturation, status).
-    tau_prev
-        τ applied over [t_k−1, t_k] (6+n,) [N, N·m]: the controller's and the
-        estimator's input (zeros at k = 0).
-    delta_prev
-        The disturbance estimate δ̂ of the period before (6+n,) [N, N·m]: the
-        reference source's input (zeros at k = 0).
-    """
-
-    k: int
-    t: float
-    xi: np.ndarray
-    zeta: np.ndarray
-    z: np.ndarray | None
-    estimate: StateEstimate
-    reference: Reference
-    planner_status: str
-    control: ControlOutput
-    allocation: AllocationResult
-    tau_prev: np.ndarray
-    delta_prev: np.ndarray
-
-
-class Observer:
-    """Watches a run: :meth:`Method.run` calls these hooks; each is a no-op here.
-
-    Subclass and override what you need. Any callable ``f(period)`` passed to
-    :meth:`Method.run` is an observer too (its :meth:`period` hook). An
-    observer must not change the arrays it is handed, nor the components'
-    state; reading them (and calling methods that only read, such as
-    ``QPAllocator.build_problem``) leaves the run bit-identical.
-    """
-
-    def start(self, method: Method) -> None:
-        """Before the first period, with the assembled method."""
-
-    def before_allocation(self, k: int, t: float, u_c: np.ndarray) -> None:
-        """Each period, after the controller and before the allocator.
-
-        The allocator's next call changes what it keeps between calls: what it
-        is about to solve can be read here (``QPAllocator.build_problem(u_c, t)``).
-        """
-
-    def period(self, period: Period) -> None:
-        """Each period, after the allocation and before the plant's step."""
-
-    def finish(self, result: SimulationResult) -> None:
-        """After the run, with its result."""
-
-
-class _Callback(Observer):
-    def __init__(self, f: Callable[[Period], object]) -> None:
-        self.f = f
-
-    def period(self, period: Period) -> None:
-        self.f(period)
-
-
-def _observer(o: Observer | Callable[[Period], object]) -> Observer:
-    if isinstance(o, Observer):
-        return o
-    if callable(o):
-        return _Callback(o)
-    raise ParameterError("observers", f"expected an Observer or a callable, got {o!r}")
 
 
 @dataclass(eq=False)
@@ -253,7 +159,7 @@ class Method:
         if self._ran:
             raise ConfigError("method", "a Method runs once; build_method() a new one")
         self._ran = True
-        watchers = [_observer(o) for o in observers]
+        watchers = [as_observer(o) for o in observers]
         wall0 = _time.perf_counter()
         model, plant, source, samples = self.model, self.plant, self.source, self.samples
         est, ctrl, alloc, rng = self.estimator, self.controller, self.allocator, self.rng
