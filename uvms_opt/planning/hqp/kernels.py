@@ -184,3 +184,38 @@ def cascade(
             ranks[k] = rank
         start = stop
     return L, origin, basis, ranks, dofs
+
+
+@njit(cache=True)
+def tighten(
+    lb: np.ndarray, ub: np.ndarray, other_lb: np.ndarray, other_ub: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The intersection of two boxes: ``max(lb, lb')``, ``min(ub, ub')`` (new arrays)."""
+    return np.maximum(lb, other_lb), np.minimum(ub, other_ub)
+
+
+@njit(cache=True)
+def tighten_select(
+    lb: np.ndarray, ub: np.ndarray, other_lb: np.ndarray, other_ub: np.ndarray, index: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The intersection of two boxes on the coordinates ``index`` (n_v,)."""
+    n = index.shape[0]
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        c = index[i]
+        lo[i] = max(lb[c], other_lb[c])
+        hi[i] = min(ub[c], other_ub[c])
+    return lo, hi
+
+
+@njit(cache=True)
+def select_box(lb: np.ndarray, ub: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``lb[index]``, ``ub[index]`` (n_v,)."""
+    n = index.shape[0]
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        lo[i] = lb[index[i]]
+        hi[i] = ub[index[i]]
+    return lo, hi

@@ -20,6 +20,7 @@ from ...qp import DEFAULT_BACKEND, check_backend
 from ..closed_form import RCOND, WReading, paper_motion_distribution
 from ..config import PlannerConfig
 from ..limits.velocity import DEFAULT_V_MAX
+from ..tasks.regularization import default_metric
 
 __all__ = [
     "MODES",
@@ -230,9 +231,15 @@ class HQPSettings:
             if (
                 f.type in ("float", "float | None")
                 and value is not None
-                and (isinstance(value, bool) or not isinstance(value, (int, float)))
+                and (
+                    isinstance(value, bool)
+                    or not isinstance(value, (int, float))
+                    or not np.isfinite(value)
+                )
             ):
-                raise ParameterError(f"hqp.{f.name}", f"expected a number, got {value!r}")
+                raise ParameterError(f"hqp.{f.name}", f"expected a finite number, got {value!r}")
+            if f.type == "bool" and not isinstance(value, bool):
+                raise ParameterError(f"hqp.{f.name}", f"expected true or false, got {value!r}")
         checks = (
             ("joint_margin", self.joint_margin >= 0.0, ">= 0"),
             ("joint_gain", 0.0 < self.joint_gain <= 1.0, "in (0, 1]"),
@@ -326,7 +333,7 @@ def hqp_metric(config: PlannerConfig | None = None) -> np.ndarray:
     :func:`~.planner.build_hqp_planner`.
     """
     if config is None:
-        return np.diag(np.diag(paper_motion_distribution()))
+        return default_metric()
     if config.variant == "pinv":
         return np.eye(9)
     w = paper_motion_distribution()

@@ -22,7 +22,7 @@ from ..closed_form import RCOND
 from ..limits.limit import Limit
 from ..tasks.step import StepContext
 from ..tasks.task import QPTask
-from .kernels import level_qp
+from .kernels import level_qp, select_box, tighten, tighten_select
 
 __all__ = [
     "Level",
@@ -295,33 +295,50 @@ def build_task_stack(
     idx = step.variables
     size = step.size
     n = idx.shape[0]
-    lb: np.ndarray | None = None
-    ub: np.ndarray | None = None
+    boxes: list[tuple[np.ndarray, np.ndarray]] = []
     g_parts: list[np.ndarray] = []
     h_parts: list[np.ndarray] = []
-    labels: list[str] = []
+    labels: tuple[str, ...] = ()
     widened: tuple[str, ...] = ()
     for limit in limits:
         c = limit.compute_qp_inequalities(step)
-        if c.lb is not None:
-            lb = c.lb if lb is None else np.maximum(lb, c.lb)
-        if c.ub is not None:
-            ub = c.ub if ub is None else np.minimum(ub, c.ub)
-        if c.G is not None:
-            cols = n if c.on_variables else size
-            if c.h is None or c.G.shape != (c.h.shape[0], cols):
-                rows_h = -1 if c.h is None else c.h.shape[0]
-                raise DimensionError(f"{limit.name} G", (rows_h, cols), c.G.shape)
-            g_parts.append(c.G if c.on_variables else np.ascontiguousarray(c.G[:, idx]))
-            h_parts.append(c.h)
-            rows = c.labels or tuple(f"{limit.name} {i}" for i in range(c.h.shape[0]))
-            if len(rows) != c.h.shape[0]:
-                raise DimensionError(f"{limit.name} labels", (c.h.shape[0],), (len(rows),))
-            labels.extend(rows)
+        c_lb, c_ub, G, h = c.lb, c.ub, c.G, c.h
+        if c_lb is not None or c_ub is not None:
+            if c_lb is None:
+                c_lb = np.full(size, -np.inf)
+            if c_ub is None:
+                c_ub = np.full(size, np.inf)
+            if c_lb.shape[0] != size or c_ub.shape[0] != size:
+                raise DimensionError(f"{limit.name} lb, ub", (size,), c_lb.shape)
+            boxes.append((c_lb, c_ub))
+        if G is not None:
+            on_variables = c.on_variables
+            rows = h.shape[0] if h is not None else -1
+            if (
+                h is None
+                or G.ndim != 2
+                or G.shape[0] != rows
+                or G.shape[1] != (n if on_variables else size)
+            ):
+                raise DimensionError(f"{limit.name} G", (rows, n if on_variables else size),
+                                     G.shape)  # fmt: skip
+            g_parts.append(G if on_variables else np.ascontiguousarray(G[:, idx]))
+            h_parts.append(h)
+            names = c.labels or tuple(f"{limit.name} {i}" for i in range(rows))
+            if len(names) != rows:
+                raise DimensionError(f"{limit.name} labels", (rows,), (len(names),))
+            labels = names if not labels else labels + names
         if c.widened:
-            widened = (*widened, *c.widened)
-    lb_v = np.full(n, -np.inf) if lb is None else lb[idx]
-    ub_v = np.full(n, np.inf) if ub is None else ub[idx]
+            widened = widened + c.widened
+    if not boxes:
+        lb_v, ub_v = np.full(n, -np.inf), np.full(n, np.inf)
+    elif len(boxes) == 1:
+        lb_v, ub_v = select_box(boxes[0][0], boxes[0][1], idx)
+    else:
+        lb, ub = boxes[0]
+        for other_lb, other_ub in boxes[1:-1]:
+            lb, ub = tighten(lb, ub, other_lb, other_ub)
+        lb_v, ub_v = tighten_select(lb, ub, boxes[-1][0], boxes[-1][1], idx)
     if not g_parts:
         G, h = np.zeros((0, n)), np.zeros(0)
     elif len(g_parts) == 1:
@@ -331,7 +348,13 @@ def build_task_stack(
     built = []
     for name, tasks in levels:
         if len(tasks) == 1:
-            A, b = _on_variables(tasks[0], step, idx, n, size)
+            obj = tasks[0].compute_qp_objective(step)
+            A, b = obj.A, obj.b
+            cols = n if obj.on_variables else size
+            if A.ndim != 2 or b.ndim != 1 or A.shape[0] != b.shape[0] or A.shape[1] != cols:
+                raise DimensionError(f"{tasks[0].name} objective A", (b.shape[0], cols), A.shape)
+            if not obj.on_variables:
+                A = A[:, idx]
         else:
             parts = [_on_variables(task, step, idx, n, size) for task in tasks]
             A = np.concatenate([a for a, _ in parts])
@@ -339,7 +362,7 @@ def build_task_stack(
         built.append(Level(name, A, b))
     return TaskStack(
         levels=tuple(built), lb=lb_v, ub=ub_v, G=G, h=h, coordinates=idx, size=size,
-        box_labels=box_labels, row_labels=tuple(labels), anchor=step.zeta_prev[idx],
+        box_labels=box_labels, row_labels=labels, anchor=step.zeta_prev[idx],
         widened=widened,
     )  # fmt: skip
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from ...exceptions import ParameterError
 from ...model.uvms import UVMSModel
 from ..tasks.holding import HoldingTask
-from ..tasks.step import actuator_scaling
+from ..tasks.step import ForceMap, _force_map, actuator_scaling
 from .limit import Constraint, Limit
 
 if TYPE_CHECKING:
@@ -80,29 +81,79 @@ class ActuatorLimit(Limit):
 
     def compute_qp_inequalities(self, step: StepContext) -> Constraint:
         """The rows ``[E; −E] ζ ≤ [u − e; e − l]`` (2(5+n), n_v) and the widened rows."""
-        f = step.forces()
-        hold = f.hold
-        upper = np.where(hold > self.f_upper, hold + self.headroom, self.f_upper)
-        lower = np.where(hold < self.f_lower, hold - self.headroom, self.f_lower)
-        G = np.concatenate((f.E, -f.E))
-        h = np.concatenate((upper - f.e, f.e - lower))
-        m = f.E.shape[0]
+        if step.has_forces:
+            f = step.forces()
+            G, h, wide, n_wide = _rows(f.E, f.e, f.hold, self.f_lower, self.f_upper, self.headroom)
+        else:  # the force map and the rows in one compiled call
+            E, e, hold, G, h, wide, n_wide = _forces_and_rows(
+                step.variables, step.mass_matrix, step.bias_forces, step.zeta_prev,
+                step.delta_hat, self.scaling.B_scaled, step.dt, self.f_lower, self.f_upper,
+                self.headroom,
+            )  # fmt: skip
+            step.keep_forces(ForceMap(E, e, hold))
         if self.holding is not None:  # the holding force moves with the configuration
+            m = G.shape[0] // 2
             rate = self.holding.force_rate(step)[0][:, step.variables]
             d = (step.dt / self.scaling.half)[:, None] * rate
             G[:m] += d
             G[m:] -= d
-        return Constraint(G=G, h=h, labels=self.labels, widened=self._widened(step),
-                          on_variables=True)  # fmt: skip
+        if n_wide:
+            widened = tuple(f"{self.labels[i]} (holding)" for i in np.flatnonzero(wide))
+            return Constraint(None, None, G, h, self.labels, widened, True)
+        return Constraint(None, None, G, h, self.labels, (), True)
 
-    def _widened(self, step: StepContext) -> tuple[str, ...]:
-        """Rows whose holding force ``B⁺(n* − δ̂)`` is beyond its bound."""
-        held = self.scaling.B_scaled @ (step.bias_forces - step.delta_hat)
-        above, below = held > self.f_upper, held < self.f_lower
-        if not (above.any() or below.any()):
-            return ()
-        m = held.shape[0]
-        up, low = self.labels[:m], self.labels[m : 2 * m]
-        return tuple(f"{up[i]} (holding)" for i in np.flatnonzero(above)) + tuple(
-            f"{low[i]} (holding)" for i in np.flatnonzero(below)
-        )
+
+@njit(cache=True)
+def _rows(
+    E: np.ndarray,
+    e: np.ndarray,
+    hold: np.ndarray,
+    f_lower: np.ndarray,
+    f_upper: np.ndarray,
+    headroom: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """``[E; −E] ≤ [u − e; e − l]`` with u, l widened where the holding force is beyond them.
+
+    Returns G (2m, n_v), h (2m,), which rows were widened (2m,) and how many.
+    """
+    m, n = E.shape
+    G = np.empty((2 * m, n))
+    h = np.empty(2 * m)
+    wide = np.zeros(2 * m, dtype=np.bool_)
+    count = 0
+    for i in range(m):
+        upper = f_upper[i]
+        lower = f_lower[i]
+        if hold[i] > upper:
+            upper = hold[i] + headroom
+            wide[i] = True
+            count += 1
+        if hold[i] < lower:
+            lower = hold[i] - headroom
+            wide[m + i] = True
+            count += 1
+        for j in range(n):
+            G[i, j] = E[i, j]
+            G[m + i, j] = -E[i, j]
+        h[i] = upper - e[i]
+        h[m + i] = e[i] - lower
+    return G, h, wide, count
+
+
+@njit(cache=True)
+def _forces_and_rows(
+    index: np.ndarray,
+    M: np.ndarray,
+    bias: np.ndarray,
+    zeta_prev: np.ndarray,
+    delta: np.ndarray,
+    b_scaled: np.ndarray,
+    dt: float,
+    f_lower: np.ndarray,
+    f_upper: np.ndarray,
+    headroom: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """The step's force map (E, e, hold) and :func:`_rows` of it, in one call."""
+    E, e, hold = _force_map(index, M, bias, zeta_prev, delta, b_scaled, dt)
+    G, h, wide, count = _rows(E, e, hold, f_lower, f_upper, headroom)
+    return E, e, hold, G, h, wide, count

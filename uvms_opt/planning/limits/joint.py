@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from ...exceptions import ParameterError
 from ...model.uvms import UVMSModel
@@ -48,13 +49,30 @@ class JointLimit(Limit):
         self.margin = float(margin)
         self.gain = float(gain)
         self._first = model.n_dof - len(joints)  # 6: the joints follow the vehicle in ζ
-        self._inf = np.full(model.n_dof, np.inf)
 
     def compute_qp_inequalities(self, step: StepContext) -> Constraint:
         """The damper bounds on q̇ (±inf on the vehicle's coordinates)."""
-        q, g, m, dt = step.xi[self._first :], self.gain, self.margin, step.dt
-        ub = self._inf.copy()
-        lb = -self._inf
-        ub[self._first :] = g * (self.q_upper - m - q) / dt
-        lb[self._first :] = -g * (q - self.q_lower - m) / dt
+        lb, ub = _damper_bounds(step.xi, self.q_lower, self.q_upper, self.margin, self.gain,
+                                step.dt, self._first)  # fmt: skip
         return Constraint(lb, ub)
+
+
+@njit(cache=True)
+def _damper_bounds(
+    xi: np.ndarray,
+    q_lower: np.ndarray,
+    q_upper: np.ndarray,
+    margin: float,
+    gain: float,
+    dt: float,
+    first: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """lb, ub (6+n,): ``∓γ(q − q_lim ∓ m)/Δt`` on the joints, ∓inf elsewhere."""
+    size = xi.shape[0]
+    lb = np.full(size, -np.inf)
+    ub = np.full(size, np.inf)
+    for j in range(q_lower.shape[0]):
+        q = xi[first + j]
+        ub[first + j] = gain * (q_upper[j] - margin - q) / dt
+        lb[first + j] = -gain * (q - q_lower[j] - margin) / dt
+    return lb, ub

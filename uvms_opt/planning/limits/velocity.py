@@ -38,9 +38,10 @@ class VelocityLimit(Limit):
         self._ub = v.copy()
         self._lb.setflags(write=False)
         self._ub.setflags(write=False)
+        self._box = Constraint(self._lb, self._ub)
 
     def compute_qp_inequalities(self, step: StepContext) -> Constraint:
         """The box ``±v_max``."""
         if self._ub.shape[0] != step.size:
             raise DimensionError("v_max", (step.size,), self._ub.shape)
-        return Constraint(self._lb, self._ub)
+        return self._box

@@ -12,7 +12,7 @@ from .effort import EffortTask
 from .effort_gradient import EffortGradientTask
 from .end_effector import EndEffectorTask
 from .holding import HoldingTask
-from .regularization import MetricFactor, RegularizationTask
+from .regularization import MetricFactor, RegularizationTask, default_metric
 from .roll import RollTask
 from .self_motion import SelfMotionTask
 from .step import ActuatorScaling, ForceMap, StepContext, actuator_scaling
@@ -38,4 +38,5 @@ __all__ = [
     "Task",
     "actuator_scaling",
     "coordination_matrix",
+    "default_metric",
 ]

@@ -17,7 +17,7 @@ from ...validation import gain_vector
 from ..closed_form import RCOND
 from ..trajectories import Trajectory
 from .end_effector import _reference
-from .regularization import MetricFactor
+from .regularization import MetricFactor, default_metric
 from .self_motion import SelfMotionTask
 from .task import Configuration, Objective, QPTask, Task
 
@@ -162,7 +162,8 @@ class ClosedFormCoordinationTask(QPTask):
     coordination
         The coordination task of (39).
     metric
-        Q (6+n, 6+n), symmetric positive definite.
+        Q (6+n, 6+n), symmetric positive definite; default
+        :func:`~.regularization.default_metric`.
     self_motion
         The self-motion term of (7) (c1), or None (c2).
     """
@@ -172,11 +173,11 @@ class ClosedFormCoordinationTask(QPTask):
     def __init__(
         self,
         coordination: CoordinationTask,
-        metric: object,
+        metric: object = None,
         self_motion: SelfMotionTask | None = None,
     ) -> None:
         self.coordination = coordination
-        self.metric = MetricFactor(metric)
+        self.metric = MetricFactor(default_metric() if metric is None else metric)
         self.self_motion = self_motion
 
     def compute_qp_objective(self, step: StepContext) -> Objective:

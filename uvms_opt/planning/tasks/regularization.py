@@ -7,13 +7,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...exceptions import DimensionError, ParameterError
+from ..closed_form import paper_motion_distribution
 from .self_motion import SelfMotionTask
 from .task import Objective, QPTask
 
 if TYPE_CHECKING:
     from .step import StepContext
 
-__all__ = ["MetricFactor", "RegularizationTask"]
+__all__ = ["MetricFactor", "RegularizationTask", "default_metric"]
+
+
+def default_metric() -> np.ndarray:
+    """diag(W) (9, 9) of the printed (40): the metric of the shipped c1 and c2 HQP stacks.
+
+    The printed W is not symmetric and its symmetric part is indefinite, so its
+    diagonal is the metric (docs/model.md §8); :func:`~uvms_opt.planning.hqp.hqp_metric`
+    gives it for a planner configuration.
+    """
+    return np.diag(np.diag(paper_motion_distribution()))
 
 
 class MetricFactor:
@@ -82,7 +93,8 @@ class RegularizationTask(QPTask):
     Parameters
     ----------
     metric
-        Q (6+n, 6+n), symmetric positive definite.
+        Q (6+n, 6+n), symmetric positive definite; default :func:`default_metric`
+        (the metric :func:`~uvms_opt.planning.hqp.build_hqp_planner` uses for c1 and c2).
     self_motion
         The self-motion term of (7) (c1), or None.
     effort_weight
@@ -93,13 +105,13 @@ class RegularizationTask(QPTask):
 
     def __init__(
         self,
-        metric: object,
+        metric: object = None,
         self_motion: SelfMotionTask | None = None,
         effort_weight: float = 0.0,
     ) -> None:
         if not effort_weight >= 0.0:
             raise ParameterError("effort_weight", f"must be >= 0, got {effort_weight}")
-        self.metric = MetricFactor(metric)
+        self.metric = MetricFactor(default_metric() if metric is None else metric)
         self.self_motion = self_motion
         self.effort_weight = float(effort_weight)
 

@@ -204,6 +204,20 @@ class StepContext:
             self._scaling = actuator_scaling(self.model)
         return self._scaling
 
+    @property
+    def has_forces(self) -> bool:
+        """Whether :meth:`forces` has been computed (or kept) for this step."""
+        return self._forces is not None
+
+    def keep_forces(self, forces: ForceMap) -> None:
+        """Keep ``forces`` as this step's :meth:`forces`.
+
+        For a limit that computes the force map together with its rows in one
+        compiled call (:class:`~uvms_opt.planning.limits.ActuatorLimit`); it
+        must equal what :meth:`forces` computes.
+        """
+        self._forces = forces
+
     def forces(self) -> ForceMap:
         """The step's actuator forces as the affine map :class:`ForceMap` of ζ (computed once)."""
         if self._forces is None:

@@ -180,5 +180,9 @@ class Task(QPTask):
         return self.compute_feedforward(t, dt) - self.gain * self.compute_error(conf, t)
 
     def compute_qp_objective(self, step: StepContext) -> Objective:
-        """``A = J``, ``b = v`` of the step (``step.jacobian(self)``, ``step.target(self)``)."""
-        return self.weighted(step.jacobian(self), step.target(self))
+        """``A = J``, ``b = compute_target(conf, t, Δt)`` (times the weight)."""
+        conf = step.conf
+        jacobian, target = self.compute_jacobian(conf), self.compute_target(conf, step.t, step.dt)
+        if self.weight is None:
+            return Objective(jacobian, target)
+        return self.weighted(jacobian, target)
