@@ -1,4 +1,4 @@
-"""The closed-loop inverse-kinematics planner of SPEC §6 and its typed result.
+"""The closed-loop inverse-kinematics planner (docs/model.md §8) and its typed result.
 
 The planner runs on the *planned* state, independent of measurements: at each
 period Δt it forms the task targets from the forward kinematics of ξ_d, resolves
@@ -148,7 +148,7 @@ class Plan:
 
 
 class KinematicPlanner(ABC):
-    """Closed-loop inverse kinematics on the planned state (SPEC §6): the common loop.
+    """Closed-loop inverse kinematics on the planned state (docs/model.md §8): the common loop.
 
     A subclass resolves one step's velocity (:meth:`velocity`): the closed form
     (:class:`ClosedLoopPlanner`) or the hierarchical QP
@@ -169,7 +169,7 @@ class KinematicPlanner(ABC):
     roll
         The roll the plan places the vehicle at (:class:`~.roll.StaticRoll`:
         the restoring moment's equilibrium), or None to hold the roll at its
-        initial value (SPEC §6).
+        initial value (docs/model.md §8).
     """
 
     def __init__(
@@ -259,7 +259,7 @@ class KinematicPlanner(ABC):
 
 
 class ClosedLoopPlanner(KinematicPlanner):
-    """Closed-loop inverse kinematics with a closed-form resolver (SPEC §6).
+    """Closed-loop inverse kinematics with a closed-form resolver (docs/model.md §8).
 
     Parameters
     ----------
@@ -278,7 +278,7 @@ class ClosedLoopPlanner(KinematicPlanner):
     roll
         The roll the plan places the vehicle at (:class:`~.roll.StaticRoll`:
         the restoring moment's equilibrium), or None to hold the roll at its
-        initial value (SPEC §6).
+        initial value (docs/model.md §8).
     """
 
     def __init__(
