@@ -18,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, ParameterError
 from ..validation import choice, merge_tables, number, table, vector
+from .closed_form import PROJECTORS
 from .trajectories import Trajectory, TrajectorySource, as_source, trajectory_source
 
 __all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario", "merge_scenario"]
@@ -122,6 +123,12 @@ class PlannerConfig:
     roll
         ``"zero"`` (the planned roll stays at its initial value) or
         ``"static"`` (the roll the restoring moment imposes, :mod:`.roll`).
+    singular_threshold, singular_damping
+        ε and λ_max of the closed form's singularity-robust damping, in [0, 1],
+        both 0 (default: none) or both > 0 (:class:`~.closed_form.ClosedFormResolver`,
+        docs/model.md §8, "Through the q1 = 0 rank loss").
+    singular_projector
+        ``"exact"`` (default) or ``"damped"``: the closed form's null-space projector.
     """
 
     trajectory: TrajectorySource
@@ -136,6 +143,9 @@ class PlannerConfig:
     table5_reading: str = "aligned"
     w_reading: str = "weight"
     roll: str = "zero"
+    singular_threshold: float = 0.0
+    singular_damping: float = 0.0
+    singular_projector: str = "exact"
 
     @classmethod
     def from_scenario(
@@ -172,6 +182,7 @@ class PlannerConfig:
             table5_reading=reading,
             w_reading=choice(plan, "w_reading", ("weight", "inverse"), p),
             roll=choice({"roll": plan.get("roll", "zero")}, "roll", ("zero", "static"), p),
+            **_singular_settings(plan, p),
         )
 
     def with_trajectory(self, trajectory: Trajectory | TrajectorySource) -> PlannerConfig:
@@ -187,3 +198,20 @@ class PlannerConfig:
         return {
             k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()
         } | {"trajectory": self.trajectory.record()}
+
+
+def _singular_settings(plan: Mapping[str, Any], p: str) -> dict[str, Any]:
+    """The closed form's singularity-robust settings of a ``[planner]`` table, validated."""
+    values = {key: plan.get(key, 0.0) for key in ("singular_threshold", "singular_damping")}
+    eps, lam = (number(values, key, 0.0, 1.0, p) for key in values)
+    if (eps > 0.0) != (lam > 0.0):
+        raise ParameterError(
+            f"{p}.singular_damping",
+            f"0 with {p}.singular_threshold = 0 (no damping), or both > 0; got {lam} and {eps}",
+        )
+    projector = {"singular_projector": plan.get("singular_projector", "exact")}
+    return {
+        "singular_threshold": eps,
+        "singular_damping": lam,
+        "singular_projector": choice(projector, "singular_projector", PROJECTORS, p),
+    }

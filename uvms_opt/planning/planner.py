@@ -355,7 +355,8 @@ def build_planner(
     tasks = build_tasks(model, config, xi0)
     resolver = ClosedFormResolver(
         Variant(config.variant), model.thrusters.actuated, paper_motion_distribution(),
-        config.w_reading,
+        config.w_reading, config.singular_threshold, config.singular_damping,
+        config.singular_projector,
     )  # fmt: skip
     return ClosedLoopPlanner(
         model, resolver, tasks.primary, tasks.secondary, tasks.self_motion, config.dt, tasks.roll

@@ -92,6 +92,7 @@ _LAYOUT: dict[str, Any] = {
     "planner": {
         "variant": None, "dt": None, "K_f": None, "K_s": None, "alpha": None, "lam": None,
         "t_s": None, "K_zeta": None, "table5_reading": None, "w_reading": None, "roll": None,
+        "singular_threshold": None, "singular_damping": None, "singular_projector": None,
         "hqp": None,  # checked by planning.hqp.settings_from_table
     },
     "controller": {
