@@ -71,7 +71,7 @@ class MetricFactor:
 
     def damped(self, variables: np.ndarray, k_zeta: np.ndarray, sqrt_alpha: float) -> np.ndarray:
         r"""``[R_Q; √α R_Q K_ζ^{1/2}]`` (2 n_v, n_v): ``‖ζ‖²_Q + α ζᵀK½QK½ζ`` on the variables."""
-        r = self.factor(variables)
+        r = self._r if self._variables is variables else self.factor(variables)
         if self._k_zeta is not k_zeta:
             r_k = r * np.sqrt(k_zeta[variables])[None, :]  # R_Q K^{1/2}
             self._stacked = np.ascontiguousarray(np.concatenate((r, r_k)))
@@ -129,4 +129,6 @@ class RegularizationTask(QPTask):
             f = step.forces()
             a = np.concatenate((a, w * f.E))
             b = np.concatenate((b, -w * f.e))
+        if self.weight is None:
+            return Objective(a, b, True)
         return self.weighted(a, b, on_variables=True)
