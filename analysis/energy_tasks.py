@@ -2,7 +2,7 @@
 
 Run: ``python analysis/energy_tasks.py [--scenario line] [--sensors ideal] [--out FILE]``.
 Each row is one setting of ``[planner.hqp]`` (the energy tasks of
-``uvms_opt/planning/hqp.py``), run as proposed_hqp_qp; the energy saving is
+``uvms_opt/planning/tasks/``), run as proposed_hqp_qp; the energy saving is
 against proposed_c2 on the same scenario, and the tracking (IAE_pos) is
 reported beside it, since the target asks for the saving "at no worse IAE_pos".
 ``--sensors ideal`` runs every row, the reference included, with the sensors'
