@@ -45,7 +45,7 @@ def test_bad_parameter_file_is_one_line_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "vehicle.mass" in lines[0] and "(0.0, inf]" in lines[0]
+    assert len(lines) == 1 and "vehicle.mass" in lines[0] and "(0, 100000] kg" in lines[0]
 
 
 def test_plan_writes_table_summary_and_figure(tmp_path, capsys):

@@ -253,7 +253,7 @@ def test_scenario_duration_and_validation():
         ({"plant": {"current": "gulf"}}, "plant.current"),
         ({"sensors": {"dropout": 1.0}}, "sensors.dropout"),
         ({"seed": -1}, "seed"),
-        ({"duration": -1.0}, "scenario.duration"),
+        ({"duration": -1.0}, "duration"),
     ):
         with pytest.raises(ParameterError) as info:
             load("line", changes)

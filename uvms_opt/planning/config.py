@@ -9,9 +9,8 @@ end-effector's initial pose.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError, ParameterError
+from ..io import parse_toml, read_text
+from ..schema import Choice, Deferred, Flag, Integer, Number, Spec, Table, Text, Vector
 from ..validation import choice, merge_tables, number, table, vector
 from .closed_form import PROJECTORS
 from .trajectories import Trajectory, TrajectorySource, as_source, trajectory_source
@@ -35,6 +36,55 @@ PAPER_SCENARIOS = ("line", "circle")
 _MAX_BASE_DEPTH = 8
 
 _VARIANTS = ("pinv", "c1", "c2", "c1_explicit")
+
+_GAIN = Number(0.0, 1e3)
+
+
+def _hqp_table() -> Table:
+    """The ``[planner.hqp]`` keys, typed from :class:`~.hqp.HQPSettings`' fields.
+
+    Types here (booleans are booleans, numbers finite, ``v_max`` one positive
+    bound per coordinate); the ranges are the settings' own checks.
+    """
+    from .hqp import HQPSettings  # local: planning.hqp imports this module
+
+    by_type: dict[str, Spec] = {
+        "bool": Flag(),
+        "str": Text(64),
+        "float": Number(),
+        "float | None": Number(),
+        "int | None": Integer(0, 64),
+        "np.ndarray": Vector(Number(0.0, 1e4, low_open=True, unit="m/s, rad/s"), "n_dof"),
+    }
+    specs = {f.name: by_type.get(str(f.type), Number()) for f in fields(HQPSettings)}
+    return Table(specs, optional=frozenset(specs), summary="[planner.hqp]")
+
+
+PLANNER_TABLE = Table(
+    {
+        "variant": Choice(_VARIANTS),
+        "dt": Number(1e-4, 1.0, unit="s"),
+        "K_f": Vector(_GAIN, 6, broadcast=True),
+        "K_s": _GAIN,
+        "alpha": Vector(Number(-1.0, 1.0), 4, broadcast=True),
+        "lam": Number(1e-6, 1e3, unit="1/s"),
+        "t_s": Number(0.0, 1e5, unit="s"),
+        "K_zeta": Vector(_GAIN, 9, broadcast=True),
+        "table5_reading": Choice(("aligned", "shifted")),
+        "w_reading": Choice(("weight", "inverse")),
+        "roll": Choice(("zero", "static")),
+        "singular_threshold": Number(0.0, 1.0),
+        "singular_damping": Number(0.0, 1.0),
+        "singular_projector": Text(64),
+        "hqp": Deferred(_hqp_table, "the [planner.hqp] table"),
+    },
+    optional=frozenset(
+        {"roll", "singular_threshold", "singular_damping", "singular_projector", "hqp"}
+    ),
+    summary="[planner]",
+)
+"""The ``[planner]`` table: every key, its type and range (the closed form's; ``hqp``:
+:func:`_hqp_table`). :meth:`PlannerConfig.from_scenario` checks it first."""
 
 
 def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
@@ -68,27 +118,21 @@ def merge_scenario(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[
 
 def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:
     name = str(name_or_path)
+    if name in SCENARIOS:
+        shipped = resources.files("uvms_opt").joinpath(f"data/scenarios/{name}.toml")
+        return parse_toml(shipped.read_text("utf-8"), "scenario")
+    path = Path(name)
+    if not path.is_file():
+        raise ConfigError("scenario", f"{name!r} is neither one of {list(SCENARIOS)} nor a file")
     try:
-        if name in SCENARIOS:
-            text = resources.files("uvms_opt").joinpath(f"data/scenarios/{name}.toml").read_text()
-        else:
-            path = Path(name)
-            if not path.is_file():
-                raise ConfigError(
-                    "scenario", f"{name!r} is neither one of {list(SCENARIOS)} nor a file"
-                )
-            text = path.read_text()
-            raw = tomllib.loads(text)
-            model = raw.get("model")
-            if isinstance(model, str) and model and not Path(model).is_absolute():
-                # a parameter file named relative to the scenario file; recorded absolute
-                raw["model"] = str((path.parent / model).resolve())
-            return raw
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("scenario", f"{name}: invalid TOML: {exc}") from exc
-    except OSError as exc:
-        raise ConfigError("scenario", f"{name}: cannot read: {exc}") from exc
+        raw = parse_toml(read_text(path), "scenario")
+    except ConfigError as exc:  # the field stays "scenario"; the message names the file
+        raise ConfigError("scenario", f"{name}: {exc.message}") from None
+    model = raw.get("model")
+    if isinstance(model, str) and model and not Path(model).is_absolute():
+        # a parameter file named relative to the scenario file; recorded absolute
+        raw["model"] = str((path.parent / model).resolve())
+    return raw
 
 
 @dataclass(frozen=True)
@@ -164,11 +208,13 @@ class PlannerConfig:
         plan = table(scenario, "planner")
         plan = {**plan, **{k: v for k, v in overrides.items() if v is not None}}
         p = "planner"
+        PLANNER_TABLE.check(plan, p)
         alpha = vector(plan, "alpha", 4, -1.0, 1.0, p)
         reading = choice(plan, "table5_reading", ("aligned", "shifted"), p)
         if reading == "shifted":
             # The line row's "0.05 0.3" read as α3, α4 (rejected: docs/model.md §8).
-            alpha = np.array([alpha[0], alpha[1], alpha[3], plan.get("lam", 0.3)], dtype=float)
+            lam = number(plan, "lam", 1e-6, 1e3, p)
+            alpha = np.array([alpha[0], alpha[1], alpha[3], lam], dtype=float)
         return cls(
             trajectory=source,
             variant=choice(plan, "variant", _VARIANTS, p),

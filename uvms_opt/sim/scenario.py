@@ -34,7 +34,6 @@ it exactly. Tables:
 from __future__ import annotations
 
 import copy
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -47,11 +46,14 @@ from ..control.config import CONTROLLERS, ControllerConfig
 from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
+from ..io import check_depth, read_json
+from ..model.parameter_schema import check_payload
 from ..model.parameters import UVMSParameters, load_parameters
 from ..planning.config import PlannerConfig, load_scenario, merge_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
-from ..validation import choice, merge_tables, number, table
+from ..validation import merge_tables, table
+from .scenario_schema import PLANT_TABLE, RUN_RECORD, SCENARIO_FILE, SENSORS_TABLE
 
 __all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load"]
 
@@ -76,55 +78,6 @@ def ideal_plant(changes: Mapping[str, Any] | None = None) -> dict[str, Any]:
     A new nested dict each call.
     """
     return merge_tables(copy.deepcopy(_IDEAL), changes or {})
-
-
-_CURRENTS = ("paper", "none")
-
-_ESTIMATOR_KEYS = {
-    "prediction": None, "model_error": None, "disturbance_time": None,
-    "sigma_floor": None, "zeta_sigma": None, "augment": None, "disturbance_channels": None,
-}  # fmt: skip
-#: Every key a scenario table may hold (None: a value; a dict: a sub-table). A key not
-#: listed is a typo until proven otherwise, and is rejected with the accepted ones.
-_LAYOUT: dict[str, Any] = {
-    "name": None, "seed": None, "duration": None, "model": None,
-    "trajectory": None,  # checked per kind by planning.trajectories.trajectory_source
-    "planner": {
-        "variant": None, "dt": None, "K_f": None, "K_s": None, "alpha": None, "lam": None,
-        "t_s": None, "K_zeta": None, "table5_reading": None, "w_reading": None, "roll": None,
-        "singular_threshold": None, "singular_damping": None, "singular_projector": None,
-        "hqp": None,  # checked by planning.hqp.settings_from_table
-    },
-    "controller": {
-        "k1": None, "k2": None, "k_E": None, "ee_scaling": None, "ee_law": None,
-        "T": None,
-        "fuzzy": {"rho_max": None, "scales": None, "epsilon": None},
-        "hinf": {"q_e": None, "q_edot": None, "r": None, "gamma": None},
-    },
-    "estimator": {**_ESTIMATOR_KEYS, **{name: dict(_ESTIMATOR_KEYS) for name in CONTROLLERS}},
-    "plant": {
-        "uncertainty": None, "uncertainty_mode": None, "payload_mass": None,
-        "payload_net_weight": None, "current": None, "time_constant": None,
-        "efficiency": None, "max_thrust": None, "max_torque": None, "substeps": None,
-        "fault": {"actuator": None, "value": None, "start": None},
-    },
-    "sensors": {
-        "position_mean": None, "position_sigma": None, "attitude_mean_deg": None,
-        "attitude_sigma_deg": None, "joint_mean_deg": None, "joint_sigma_deg": None,
-        "dropout": None,
-    },
-}  # fmt: skip
-
-
-def _check_keys(d: Mapping[str, Any], layout: Mapping[str, Any], path: str = "") -> None:
-    """Reject keys the layout does not know, naming the field and the accepted keys."""
-    for key, value in d.items():
-        name = f"{path}.{key}" if path else str(key)
-        if key not in layout:
-            raise ParameterError(name, f"unknown key; expected one of {sorted(layout)}")
-        sub = layout[key]
-        if isinstance(sub, dict) and isinstance(value, Mapping):
-            _check_keys(value, sub, name)
 
 
 @dataclass(frozen=True)
@@ -167,41 +120,26 @@ class PlantConfig:
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any]) -> PlantConfig:
-        """Validated from the ``[plant]`` table."""
-        p = "plant"
-        substeps = number(d, "substeps", 1, 1000, p)
-        if substeps != int(substeps):
-            raise ParameterError(
-                "plant.substeps", f"must be an integer in [1, 1000], got {substeps}"
-            )
+        """Validated from the ``[plant]`` table (:data:`~.scenario_schema.PLANT_TABLE`)."""
+        c = PLANT_TABLE.check(d, "plant")
+        f = c.get("fault")
         return cls(
-            uncertainty=number(d, "uncertainty", 0.0, 0.5, p),
-            uncertainty_mode=choice(d, "uncertainty_mode", ("plus", "random"), p),
-            payload_mass=number(d, "payload_mass", 0.0, 100.0, p),
-            payload_net_weight=number(d, "payload_net_weight", -1e3, 1e3, p),
-            current=choice(d, "current", _CURRENTS, p),
-            time_constant=number(d, "time_constant", 0.0, 10.0, p),
-            efficiency=number(d, "efficiency", 0.01, 1.0, p),
-            max_thrust=number(d, "max_thrust", 1e-3, 1e4, p),
-            max_torque=number(d, "max_torque", 1e-3, 1e4, p),
-            substeps=int(substeps),
-            fault=_fault(d),
+            uncertainty=c["uncertainty"],
+            uncertainty_mode=c["uncertainty_mode"],
+            payload_mass=c["payload_mass"],
+            payload_net_weight=c["payload_net_weight"],
+            current=c["current"],
+            time_constant=c["time_constant"],
+            efficiency=c["efficiency"],
+            max_thrust=c["max_thrust"],
+            max_torque=c["max_torque"],
+            substeps=c["substeps"],
+            fault=None if f is None else Fault(f["actuator"], f["value"], f["start"]),
         )
 
 
 def _optional_table(d: Mapping[str, Any], key: str, path: str) -> Mapping[str, Any]:
     return table(d, key, path) if key in d else {}
-
-
-def _fault(d: Mapping[str, Any], n_inputs: int = 8) -> Fault | None:
-    if "fault" not in d:
-        return None
-    f = table(d, "fault", "plant")
-    p = "plant.fault"
-    actuator = number(f, "actuator", 0, n_inputs - 1, p)
-    if actuator != int(actuator):
-        raise ParameterError(f"{p}.actuator", f"must be an integer in [0, {n_inputs - 1}]")
-    return Fault(int(actuator), number(f, "value", -1e4, 1e4, p), number(f, "start", 0.0, 1e5, p))
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,18 +159,15 @@ class SensorConfig:
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any], n_joints: int) -> SensorConfig:
-        """Validated from the ``[sensors]`` table (angles in degrees)."""
-        p = "sensors"
-        mean = [number(d, "position_mean", -1.0, 1.0, p)] * 3
-        mean += [np.radians(number(d, "attitude_mean_deg", -10.0, 10.0, p))] * 3
-        mean += [np.radians(number(d, "joint_mean_deg", -10.0, 10.0, p))] * n_joints
-        sigma = [number(d, "position_sigma", 0.0, 1.0, p)] * 3
-        sigma += [np.radians(number(d, "attitude_sigma_deg", 0.0, 10.0, p))] * 3
-        sigma += [np.radians(number(d, "joint_sigma_deg", 0.0, 10.0, p))] * n_joints
-        return cls(
-            MeasurementNoise(np.array(mean), np.array(sigma)),
-            number(d, "dropout", 0.0, 0.9, p),
-        )
+        """Validated from the ``[sensors]`` table (angles in degrees; :data:`SENSORS_TABLE`)."""
+        c = SENSORS_TABLE.check(d, "sensors")
+        mean = [c["position_mean"]] * 3
+        mean += [np.radians(c["attitude_mean_deg"])] * 3
+        mean += [np.radians(c["joint_mean_deg"])] * n_joints
+        sigma = [c["position_sigma"]] * 3
+        sigma += [np.radians(c["attitude_sigma_deg"])] * 3
+        sigma += [np.radians(c["joint_sigma_deg"])] * n_joints
+        return cls(MeasurementNoise(np.array(mean), np.array(sigma)), c["dropout"])
 
 
 @dataclass(frozen=True, eq=False)
@@ -298,7 +233,8 @@ class Scenario:
         table, which then records it (as :meth:`with_trajectory`).
         """
         n_dof = 6 + n_joints
-        _check_keys(d, _LAYOUT)
+        check_depth(d, "scenario")
+        checked = SCENARIO_FILE.check(d, "", {"n_dof": n_dof, "n_joints": n_joints})
         seed = d.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
             raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
@@ -306,12 +242,16 @@ class Scenario:
         if not isinstance(name, str) or not name:
             raise ParameterError("name", f"expected a non-empty string, got {name!r}")
         est = table(d, "estimator")
-        duration = None
-        if "duration" in d:
-            duration = number(d, "duration", 0.0, 1e5, "scenario")
+        duration = checked.get("duration")
         planner = PlannerConfig.from_scenario(d, trajectory)
         if trajectory is not None:  # the record describes the object given
             d = {**d, "trajectory": planner.trajectory.record()}
+        parameters = _parameters(d)
+        plant = checked["plant"]
+        check_payload(
+            plant["payload_mass"], plant["payload_net_weight"], parameters.environment.gravity,
+            "plant.payload_net_weight",
+        )  # fmt: skip
         return cls(
             name=name,
             seed=seed,
@@ -328,7 +268,7 @@ class Scenario:
                 if name in est
             },
             hqp=settings_from_table(_optional_table(table(d, "planner"), "hqp", "planner")),
-            parameters=_parameters(d),
+            parameters=parameters,
         )
 
     def with_parameters(self, parameters: UVMSParameters) -> Scenario:
@@ -394,12 +334,15 @@ def load(
     path = Path(str(name_or_path))
     if path.suffix == ".json" and path.is_file():
         try:
-            raw = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ConfigError("scenario", f"{path}: cannot read: {exc}") from exc
-        raw = raw.get("scenario", raw) if isinstance(raw, dict) else raw
+            raw = read_json(path, "scenario")
+        except ConfigError as exc:  # the field stays "scenario"; the message names the file
+            raise ConfigError("scenario", f"{path}: {exc.message}") from None
         if not isinstance(raw, dict):
-            raise ConfigError("scenario", f"{path}: expected a JSON object")
+            raise ConfigError("scenario", f"{path}: expected a JSON object (scenario or record)")
+        if isinstance(raw.get("scenario"), Mapping):  # a saved run's record
+            raw = dict(RUN_RECORD.check(raw, "")["scenario"])
     else:
         raw = load_scenario(name_or_path)
+    if changes:
+        check_depth(changes, "changes")
     return Scenario.from_table(merge_scenario(raw, changes or {}), trajectory=trajectory)
