@@ -420,8 +420,8 @@ def test_non_finite_command_is_reported(th: ThrusterModel) -> None:
     u = np.zeros(9)
     u[0] = np.nan
     res = alloc.allocate(u)
-    assert res.status == "failed: non-finite u_c"
-    assert np.all(np.isfinite(res.f_td)) and np.all(res.f_td <= th.upper)
+    assert res.status == "invalid input: u_c: nan at [0] (|entry| <= 1e+150)" and not res.ok
+    np.testing.assert_array_equal(res.f_td, np.zeros(th.n_inputs))  # zero: within the bounds
     assert alloc.allocate(np.ones(9)).ok
 
 

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ..model.thrusters import ThrusterModel
+from ..qp.checks import INVALID_INPUT, entry_status
 from .base import AllocationResult, Allocator
 
 __all__ = ["PseudoInverseAllocator"]
@@ -18,11 +22,34 @@ class PseudoInverseAllocator(Allocator):
     taken. Saturation afterwards clips each actuator independently, which
     changes the realized force's direction: that is what the QP allocator
     (:class:`~uvms_opt.allocation.QPAllocator`, docs/model.md §13) avoids.
+
+    A u_c with a NaN or an infinite component (or whose B⁺u_c overflows: a
+    component beyond :data:`~uvms_opt.qp.MAX_ENTRY`) is not allocated:
+    ``status`` ``"invalid input: u_c: …"`` (``ok`` False), and F_td is zero
+    (clipped to the bounds), as the QP allocator does.
     """
+
+    def __init__(self, thrusters: ThrusterModel) -> None:
+        super().__init__(thrusters)
+        self._ones = np.ones(thrusters.n_inputs)
 
     def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:  # noqa: D102
         u = self._check(u_c)
         th = self.thrusters
         raw = th.B_pinv @ u
         f_td = np.clip(raw, th.lower, th.upper)
-        return self._result(u, f_td, bool(np.any(f_td != raw)))
+        changed = bool(np.any(f_td != raw))
+        # Unchanged: every entry equals a bounded value, so no NaN or inf got through.
+        # Else their sum tells (NaN, ±inf, or beyond 1e307: all from a u_c out of range).
+        if changed and not math.isfinite(float(raw @ self._ones)):
+            return self._invalid(u)
+        return self._result(u, f_td, changed)
+
+    def _invalid(self, u: np.ndarray) -> AllocationResult:
+        th = self.thrusters
+        status = entry_status("u_c", u) or f"{INVALID_INPUT}: u_c: B⁺u_c is not finite"
+        f_td = np.clip(np.zeros(th.n_inputs), th.lower, th.upper)
+        tau = th.B @ f_td
+        residual = (u - tau) * th.actuated  # NaN where u_c is
+        saturated = (f_td >= th.upper) | (f_td <= th.lower)
+        return AllocationResult(f_td, tau, residual, saturated, status)

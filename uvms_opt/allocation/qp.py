@@ -33,7 +33,14 @@ from scipy import sparse
 from ..exceptions import DimensionError, ParameterError
 from ..model.thrusters import ThrusterModel
 from ..qp.daqp_native import DaqpBoxModel
-from ..qp.solve import DEFAULT_BACKEND, check_backend, solve
+from ..qp.solve import (
+    DEFAULT_BACKEND,
+    INVALID_INPUT,
+    MAX_ENTRY,
+    check_backend,
+    entry_status,
+    solve,
+)
 from .base import AllocationResult, Allocator
 from .faults import Fault, FaultMask
 
@@ -43,6 +50,7 @@ __all__ = ["QPAllocator"]
 #: warm starts are not reliable on these problems, docs/benchmarks.md); quadprog,
 #: clarabel and piqp ignore a warm start, HiGHS warns about it.
 _WARM_STARTED = frozenset({"daqp", "osqp", "scs"})
+_MAX_SQUARED = MAX_ENTRY**2  # |u_c|² beyond it: invalid input
 
 
 def _vector(name: str, value: npt.ArrayLike, size: int) -> np.ndarray:
@@ -197,13 +205,19 @@ class QPAllocator(Allocator):
     violates the bounds by at most ``tolerance`` and then clipped to them
     (a change of at most ``tolerance``, below every backend's own accuracy).
 
-    **Failures.** An infeasible problem, a solver failure, a point violating
-    the bounds beyond ``tolerance`` or a non-finite u_c is reported in
-    ``status`` (``"infeasible…"`` or ``"failed: …"``, ``ok`` False), and the
-    command is the fallback ``clip(B⁺u_c)`` to the bounds (non-finite
-    components of u_c taken as 0 — "non-finite" includes a u_c whose squares
-    overflow —; a stuck actuator outside its range clipped to the shrunk
-    range). The failure is never silent: the harness records each status.
+    **Failures.** An infeasible problem, a solver failure or a point
+    violating the bounds beyond ``tolerance`` is reported in ``status``
+    (``"infeasible…"`` or ``"failed: …"``, ``ok`` False), and the command is
+    the fallback ``clip(B⁺u_c)`` to the bounds (a stuck actuator outside its
+    range clipped to the shrunk range). The failure is never silent: the
+    harness records each status.
+
+    **Invalid input.** A u_c with a NaN or an infinite component, or of
+    norm above :data:`~uvms_opt.qp.MAX_ENTRY` (1e150), is not solved:
+    ``status`` ``"invalid input: u_c: …"`` (naming the first such component,
+    ``ok`` False) and the command is zero clipped to the call's box — the thrusters
+    wind down, at most by the rate bound per call, stuck actuators at their
+    values. It is the previous command for the next call's rate bound.
 
     **Status and mask.** ``"saturated"`` when any bound of the QP is active at
     the solution (range, margin, rate or stuck value, within ``tolerance``),
@@ -407,25 +421,27 @@ class QPAllocator(Allocator):
         Returns
         -------
         AllocationResult
-            ``status`` ``"ok"``, ``"saturated"`` (a bound of the QP active), or
+            ``status`` ``"ok"``, ``"saturated"`` (a bound of the QP active),
             the failure (``"infeasible…"``, ``"failed: …"``) with the fallback
-            command ``clip(B⁺u_c)`` (see the class notes).
+            command ``clip(B⁺u_c)``, or ``"invalid input: u_c: …"`` with the
+            command zero clipped to the box (see the class notes).
         """
         u = self._check(u_c)
         lb, ub, bad = self._box(t)
-        if not math.isfinite(float(u @ u)):
-            return self._fallback(u, lb, ub, "failed: non-finite u_c")
+        if not float(u @ u) <= _MAX_SQUARED:  # NaN, inf, or |u_c| > MAX_ENTRY
+            return self._fallback(u, lb, ub, _invalid_command(u), zero=True)
         if bad:
             which = [int(i) for i in np.flatnonzero(lb > ub)]
             return self._fallback(
                 u, lb, ub, f"infeasible: actuator(s) {which} stuck outside their range"
             )
         if self._daqp is not None:
+            # u_c is checked above, the box built here and x checked by _finish.
             np.dot(self._Q, u, out=self._daqp.f)
             if lb is self.lower and ub is self.upper:
-                x, status = self._daqp.solve()
+                x, status = self._daqp.solve(check=False)
             else:
-                x, status = self._daqp.solve(lb, ub)
+                x, status = self._daqp.solve(lb, ub, check=False)
         else:
             warm = self._warm if self.backend in _WARM_STARTED else None
             res = solve(
@@ -447,19 +463,29 @@ class QPAllocator(Allocator):
         return AllocationResult(f_td, tau, residual, saturated, "saturated" if count else "ok")
 
     def _fallback(
-        self, u: np.ndarray, lb: np.ndarray, ub: np.ndarray, status: str
+        self, u: np.ndarray, lb: np.ndarray, ub: np.ndarray, status: str, zero: bool = False
     ) -> AllocationResult:
+        """The failure's command: ``clip(B⁺u_c)`` (``zero``: ``clip(0)``) to the call's box."""
         th = self.thrusters
         ok = lb <= ub
         lo = np.where(ok, lb, self.lower)
         hi = np.where(ok, ub, self.upper)
-        raw = th.B_pinv @ np.where(np.isfinite(u), u, 0.0)
+        raw = np.zeros(th.n_inputs) if zero else th.B_pinv @ u
         f_td = np.clip(raw, lo, hi)
         self._prev = f_td
         self._warm = None
         if self.fast_path:  # drop the working set of a failed solve
             self._daqp = DaqpBoxModel(self.P, self.lower, self.upper)
         tau = th.B @ f_td
-        residual = (u - tau) * th.actuated
+        residual = (u - tau) * th.actuated  # NaN where u_c is
         saturated = (f_td <= lo) | (f_td >= hi)
         return AllocationResult(f_td, tau, residual, saturated, status)
+
+
+def _invalid_command(u: np.ndarray) -> str:
+    """The ``"invalid input: u_c: …"`` status of a u_c out of range (``allocate``)."""
+    status = entry_status("u_c", u)
+    if status is not None:
+        return status
+    norm = float(np.linalg.norm(u))
+    return f"{INVALID_INPUT}: u_c: |u_c| = {norm:.3g} (|u_c| <= {MAX_ENTRY:.0e})"

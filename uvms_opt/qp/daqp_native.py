@@ -10,13 +10,16 @@ checks both agree). The problem sizes change between levels, so no
 Hessian: :class:`DaqpBoxModel` holds one ``daqp.Model`` and updates its data in
 place (the native path of :class:`~uvms_opt.allocation.QPAllocator`).
 :data:`DAQP_EXIT_FLAGS` and :func:`daqp_status` name daqp's exit flags for both.
+Both refuse NaN (and infinite or huge entries where no bound is meant) with an
+``"invalid input: …"`` status and call ``"optimal"`` only a finite point
+within tolerance; the checks are compiled loops, cheap beside the solve.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from ctypes import c_int
-from functools import lru_cache
 
 import daqp
 import numpy as np
@@ -24,6 +27,7 @@ import qpsolvers
 from numba import njit
 
 from ..exceptions import ParameterError
+from .checks import LOWER, MAX_ENTRY, UPPER, check_finite, dense_ok, entry_status
 from .solve import QPResult, check_problem
 
 __all__ = ["DAQP_EXIT_FLAGS", "DaqpBoxModel", "daqp_status", "solve_daqp"]
@@ -53,24 +57,41 @@ def daqp_status(flag: int) -> str:
 def _violation(
     x: np.ndarray, lb: np.ndarray, ub: np.ndarray, G: np.ndarray, h: np.ndarray
 ) -> float:
-    """Largest violation of ``lb ≤ x ≤ ub`` and ``G x ≤ h`` (0 if none)."""
+    """Largest violation of ``lb ≤ x ≤ ub``, ``G x ≤ h`` (0: none; inf: x or a residual NaN)."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return math.inf
     v = 0.0
     for i in range(lb.shape[0]):
-        v = max(v, lb[i] - x[i], x[i] - ub[i])
+        r = max(lb[i] - x[i], x[i] - ub[i])
+        if r > v:
+            v = r
+        elif r != r:
+            return math.inf
     for i in range(G.shape[0]):
         r = -h[i]
         for j in range(x.shape[0]):
             r += G[i, j] * x[j]
-        v = max(v, r)
+        if r > v:
+            v = r
+        elif r != r:
+            return math.inf
     return v
 
 
 @njit(cache=True)
-def _bounds(
-    n_box: int, lb: np.ndarray, ub: np.ndarray, h: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The ``bupper``, ``blower`` of daqp: the n_box simple bounds first (±inf → ±1e30), then h."""
+def _prepare(
+    P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+    n_box: int,
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """(solvable, lo, up, bupper, blower): the data checked, then daqp's bounds.
+
+    The check is :func:`~.checks.dense_ok`; the bounds are the n_box simple
+    bounds first (±inf → ±1e30; none: n_box = 0), then h.
+    """
     m = h.shape[0]
+    if not dense_ok(P, q, G, h, lb, ub):
+        return False, lb, ub, h, h
     lo = np.full(n_box, -_INF)
     up = np.full(n_box, _INF)
     for i in range(min(n_box, lb.shape[0])):
@@ -82,13 +103,7 @@ def _bounds(
     bupper[:n_box] = up
     blower[:n_box] = lo
     bupper[n_box:] = h
-    return lo, up, bupper, blower
-
-
-@lru_cache(maxsize=64)
-def _unbounded(m: int) -> np.ndarray:
-    """−1e30 (m,): a template, copied for each call (daqp takes writable buffers)."""
-    return np.full(m, -_INF)
+    return True, lo, up, bupper, blower
 
 
 def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
@@ -113,7 +128,16 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
         ``problem.A`` given.
     ArgumentTypeError, DimensionError
         A malformed problem (:func:`~.solve.check_problem`), detected when daqp
-        fails on it: the problems of the hot path are not checked beforehand.
+        (or the finiteness check) fails on it: the problems of the hot path
+        are not checked beforehand.
+
+    Notes
+    -----
+    As :func:`~uvms_opt.qp.solve`: NaN, or an infinite or huge entry
+    (:data:`~.checks.MAX_ENTRY`) where no bound is meant, gives ``"invalid
+    input: <argument>: …"`` without a solve (:func:`~.checks.check_finite`);
+    ``"optimal"`` only for a finite x within ``tolerance``. The check is one
+    compiled pass over the data.
     """
     t0 = time.perf_counter()
     if problem.A is not None:
@@ -121,13 +145,19 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
     n = problem.q.shape[0]
     G = problem.G if problem.G is not None else np.zeros((0, n))
     h = problem.h if problem.h is not None else _EMPTY
-    if problem.lb is None and problem.ub is None:
-        lb = ub = _EMPTY
-        bupper, blower = h, _unbounded(h.shape[0]).copy()
-    else:
-        lb = problem.lb if problem.lb is not None else _EMPTY
-        ub = problem.ub if problem.ub is not None else _EMPTY
-        lb, ub, bupper, blower = _bounds(n, lb, ub, h)
+    lb = problem.lb if problem.lb is not None else _EMPTY
+    ub = problem.ub if problem.ub is not None else _EMPTY
+    n_box = 0 if problem.lb is None and problem.ub is None else n
+    try:
+        solvable, lb, ub, bupper, blower = _prepare(problem.P, problem.q, G, h, lb, ub, n_box)
+    except Exception as exc:  # not arrays numba takes: name a malformed argument, else report
+        check_problem(problem, tolerance=tolerance)
+        status = check_finite(problem) or f"failed: daqp: {type(exc).__name__}: {exc}"
+        return QPResult(None, status.splitlines()[0], "daqp", _since(t0))
+    if not solvable:
+        check_problem(problem, tolerance=tolerance)
+        status = check_finite(problem) or "failed: daqp: the data checks disagree"
+        return QPResult(None, status, "daqp", _since(t0))
     sense = np.zeros(bupper.shape[0], dtype=np.intc)
     try:
         x, _, flag, _ = daqp.solve(
@@ -142,6 +172,8 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
         return QPResult(None, daqp_status(flag), "daqp", elapsed)
     viol = _violation(x, lb, ub, G, h)
     if not viol <= tolerance:
+        if not np.all(np.isfinite(x)):
+            return QPResult(None, "failed: daqp returned a non-finite x", "daqp", elapsed)
         return QPResult(x, "infeasible", "daqp", elapsed, viol)
     return QPResult(x, "optimal", "daqp", elapsed, viol)
 
@@ -168,17 +200,25 @@ class DaqpBoxModel:
     f
         The linear term (n,): write it in place, then call :meth:`solve` (daqp
         keeps a reference to this buffer and re-reads it on every update).
+        After a non-finite ``f`` (``"invalid input: f: …"``) it is zeroed and
+        the model set up again.
     model
         The ``daqp.Model`` (its ``settings`` may be changed).
 
     Raises
     ------
     ParameterError
-        daqp cannot set the problem up (``P`` not positive definite).
+        ``P``, ``lower`` or ``upper`` not finite (naming it), or daqp cannot set
+        the problem up (``P`` not positive definite).
     """
 
     def __init__(self, P: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         n = P.shape[0]
+        for name, value in (("P", P), ("lower", lower), ("upper", upper)):
+            if entry_status(name, np.asarray(value, dtype=float)) is not None:
+                raise ParameterError(
+                    name, f"must be finite, |entry| <= {MAX_ENTRY:.0e}, got {np.asarray(value)}"
+                )
         self._lower = np.array(lower, dtype=float)
         self._upper = np.array(upper, dtype=float)
         # daqp keeps references to these buffers and re-reads them on update():
@@ -187,34 +227,81 @@ class DaqpBoxModel:
         self._bu = self._upper.copy()
         self._bl = self._lower.copy()
         self._box_is_default = True
+        self._P = np.array(P, dtype=float)
+        self.model = daqp.Model()
+        self._setup()
+
+    def _setup(self) -> None:
+        """Set the problem up on a new ``daqp.Model`` (no working set)."""
+        n = self._P.shape[0]
         self.model = daqp.Model()
         flag, _ = self.model.setup(
-            P, self.f, np.zeros((0, n)), self._bu, self._bl, np.zeros(n, dtype=c_int)
+            self._P, self.f, np.zeros((0, n)), self._bu, self._bl, np.zeros(n, dtype=c_int)
         )
         if flag < 0:
             raise ParameterError("P", f"daqp could not set up the problem (flag {flag})")
 
     def solve(
-        self, lb: np.ndarray | None = None, ub: np.ndarray | None = None
+        self, lb: np.ndarray | None = None, ub: np.ndarray | None = None, check: bool = True
     ) -> tuple[np.ndarray | None, str]:
-        """(x (n,), ``"optimal"``) or (None, :func:`daqp_status`) for the current ``f``.
+        """(x (n,), ``"optimal"``) or (None, the status) for the current ``f``.
 
         Parameters
         ----------
         lb, ub
             The box (n,) of this solve; None: the default box.
+        check
+            Check ``f``, the box and x (below). False: the caller has checked
+            ``f`` and the box and checks x (the allocator's hot path, which
+            builds ``f`` from a checked u_c); daqp's exit flag only.
+
+        Returns
+        -------
+        x, status
+            ``"optimal"`` only for a finite x; else x is None and the status is
+            :func:`daqp_status` of the exit flag, ``"invalid input: f: …"``
+            (``f`` not finite), ``"invalid input: lb: …"`` / ``ub`` (NaN, or
+            beyond :data:`~.checks.MAX_ENTRY` on the wrong side), or ``"failed: daqp returned
+            a non-finite x"``. Feasibility to the box is the caller's check
+            (the allocator clips within its tolerance).
         """
         if lb is None or ub is None:
             if self._box_is_default:
                 self.model.update(f=self.f)  # the box in the buffers is unchanged
                 x, _, flag, _ = self.model.solve()
-                return (x, "optimal") if flag > 0 else (None, daqp_status(flag))
+                return self._outcome(x, flag, check)
             lb, ub = self._lower, self._upper
             self._box_is_default = True
         else:
+            box = _box_status(lb, ub) if check else None
+            if box is not None:
+                return None, box
             self._box_is_default = False
         self._bu[:] = ub
         self._bl[:] = lb
         self.model.update(f=self.f, bupper=self._bu, blower=self._bl)
         x, _, flag, _ = self.model.solve()
-        return (x, "optimal") if flag > 0 else (None, daqp_status(flag))
+        return self._outcome(x, flag, check)
+
+    def _outcome(self, x: np.ndarray, flag: int, check: bool) -> tuple[np.ndarray | None, str]:
+        if not check:
+            return (x, "optimal") if flag > 0 else (None, daqp_status(flag))
+        # One product tells a NaN or inf in f or x (or a huge entry, told apart below).
+        if flag > 0 and math.isfinite(float(x @ self.f)):
+            return x, "optimal"
+        status = entry_status("f", self.f)
+        if status is not None:  # daqp may call it infeasible, or solve it
+            self.f[:] = 0.0
+            self._setup()  # the working set of that solve is not to be trusted
+            return None, status
+        if flag <= 0:
+            return None, daqp_status(flag)
+        if not np.all(np.isfinite(x)):
+            return None, "failed: daqp returned a non-finite x"
+        return x, "optimal"  # finite f and x whose product overflows
+
+
+def _box_status(lb: np.ndarray, ub: np.ndarray) -> str | None:
+    """``"invalid input: lb: …"`` (NaN or above MAX_ENTRY) or ``ub`` (NaN or below), else None."""
+    lower = entry_status("lb", np.asarray(lb, dtype=float), LOWER)
+    return lower if lower is not None else entry_status("ub", np.asarray(ub, dtype=float), UPPER)

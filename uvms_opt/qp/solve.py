@@ -9,7 +9,10 @@ the argument: a backend that is not installed
 problem or warm start of inconsistent shapes or types, options the backend
 does not take (:func:`check_problem`). A solve that fails or finds the
 problem infeasible is *reported* in the :class:`QPResult` (``status``), never
-raised and never silently replaced.
+raised and never silently replaced; so is data no solver can be trusted with
+(NaN, an infinite or huge matrix entry: ``"invalid input: <argument>: …"``,
+:func:`~.checks.check_finite`). ``"optimal"`` always means a finite x within
+``tolerance`` of every constraint.
 """
 
 from __future__ import annotations
@@ -24,13 +27,18 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import ArgumentTypeError, DimensionError, ParameterError, SolverNotAvailable
+from .checks import INVALID_INPUT, MAX_ENTRY, check_finite, dense_violation, entry_status
 
 __all__ = [
     "DEFAULT_BACKEND",
+    "INVALID_INPUT",
+    "MAX_ENTRY",
     "QPResult",
     "available_backends",
     "check_backend",
+    "check_finite",
     "check_problem",
+    "entry_status",
     "solve",
 ]
 
@@ -84,16 +92,19 @@ class QPResult:
     x
         The solution (n,), or None when none was found.
     status
-        ``"optimal"``, ``"infeasible"`` (the backend found none, or the
-        returned point violates the constraints beyond ``tolerance``), or
-        ``"failed: <reason>"``.
+        ``"optimal"`` (x finite and within ``tolerance`` of every
+        constraint), ``"infeasible"`` (the backend found none, or the
+        returned point violates the constraints beyond ``tolerance``),
+        ``"invalid input: <argument>: <reason>"`` (not solved: NaN, an
+        infinite or a huge entry where none is accepted, :func:`~.checks.check_finite`), or
+        ``"failed: <reason>"`` (the backend failed or returned a non-finite x).
     backend
         The backend's name.
     solve_time
         Wall time of the call [s].
     violation
-        Largest constraint violation of x (0 for none), in the units of the
-        constraints.
+        Largest constraint violation of x (0 for none; inf when a residual is
+        NaN), in the units of the constraints; 0 when x is None.
     """
 
     x: np.ndarray | None
@@ -195,17 +206,39 @@ def check_problem(
     return n
 
 
+def _excess(r: Any) -> float:
+    """The largest entry of ``r`` and 0; inf if any entry is NaN (a NaN residual is no bound)."""
+    v = float(np.max(r, initial=0.0))
+    return math.inf if math.isnan(v) else v
+
+
 def _violation(problem: qpsolvers.Problem, x: np.ndarray) -> float:
+    """Largest violation of the problem's constraints at x; inf if a residual is NaN."""
+    G, A = problem.G, problem.A
+    if isinstance(G, np.ndarray | None) and isinstance(A, np.ndarray | None):
+        try:  # dense: one compiled pass
+            return float(dense_violation(
+                x, _NONE_2 if G is None else G, _NONE_1 if problem.h is None else problem.h,
+                _NONE_2 if A is None else A, _NONE_1 if problem.b is None else problem.b,
+                _NONE_1 if problem.lb is None else problem.lb,
+                _NONE_1 if problem.ub is None else problem.ub,
+            ))  # fmt: skip
+        except Exception:  # arrays the compiled pass does not take (dtype, dimensions)
+            pass
     v = 0.0
     if problem.G is not None and problem.h is not None:
-        v = max(v, float(np.max(problem.G @ x - problem.h, initial=0.0)))
+        v = max(v, _excess(problem.G @ x - problem.h))
     if problem.A is not None and problem.b is not None:
-        v = max(v, float(np.max(np.abs(problem.A @ x - problem.b), initial=0.0)))
+        v = max(v, _excess(np.abs(problem.A @ x - problem.b)))
     if problem.lb is not None:
-        v = max(v, float(np.max(problem.lb - x, initial=0.0)))
+        v = max(v, _excess(problem.lb - x))
     if problem.ub is not None:
-        v = max(v, float(np.max(x - problem.ub, initial=0.0)))
+        v = max(v, _excess(x - problem.ub))
     return v
+
+
+_NONE_1 = np.zeros(0)
+_NONE_2 = np.zeros((0, 0))
 
 
 def solve(
@@ -231,6 +264,14 @@ def solve(
     options
         Backend options, over the library's defaults for that backend.
 
+    Returns
+    -------
+    QPResult
+        ``"optimal"`` only for a finite x within ``tolerance`` of every
+        constraint; data with NaN (or an infinite or huge entry where none is
+        accepted) is not handed to the backend: ``"invalid input: …"``
+        (:func:`~.checks.check_finite`).
+
     Raises
     ------
     SolverNotAvailable
@@ -242,6 +283,9 @@ def solve(
     check_backend(backend)
     check_problem(problem, initvals, tolerance, options)
     t0 = time.perf_counter()
+    invalid = check_finite(problem, initvals)
+    if invalid is not None:
+        return QPResult(None, invalid, backend, _elapsed(t0))
     opts = {**_OPTIONS.get(backend, {}), **(options or {})}
     try:
         sol = qpsolvers.solve_problem(problem, solver=backend, initvals=initvals, **opts)
@@ -257,8 +301,10 @@ def solve(
         return QPResult(None, f"failed: {type(exc).__name__}: {exc}", backend, _elapsed(t0))
     elapsed = _elapsed(t0)
     x = sol.x
-    if not sol.found or x is None or not np.all(np.isfinite(x)):
+    if not sol.found or x is None:
         return QPResult(None, "infeasible", backend, elapsed)
+    if not np.all(np.isfinite(x)):
+        return QPResult(None, f"failed: {backend} returned a non-finite x", backend, elapsed)
     viol = _violation(problem, x)
     if not viol <= tolerance:
         return QPResult(x, "infeasible", backend, elapsed, viol)
