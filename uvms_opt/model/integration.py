@@ -140,10 +140,12 @@ def _plant_derivative(
         tau[i] = acc
     v_c = np.empty(3)
     v_c_dot = np.empty(3)
+    phased = current.shape[0] > 3  # a fourth row: the phases (currents.py)
     for i in range(3):
         mean, amplitude, omega = current[0, i], current[1, i], current[2, i]
-        v_c[i] = mean + amplitude * math.cos(omega * s)
-        v_c_dot[i] = -amplitude * omega * math.sin(omega * s)
+        angle = omega * s + current[3, i] if phased else omega * s
+        v_c[i] = mean + amplitude * math.cos(angle)
+        v_c_dot[i] = -amplitude * omega * math.sin(angle)
     zeta_dot = forward_dynamics(
         xi, zeta, tau, v_c, v_c_dot, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
         restoring, D_quadratic, D_lift, link_hydro, rho, strips,
@@ -369,7 +371,7 @@ def integrate_period(
             model, float(t), xi, zeta, thrust, f_command, period, int(substeps), cur
         )
     coefficients = np.ascontiguousarray(coefficients, dtype=float)
-    if coefficients.shape != (3, 3):
+    if coefficients.shape not in ((3, 3), (4, 3)):
         raise DimensionError("current.coefficients()", (3, 3), coefficients.shape)
     th = model.thrusters
     a = model._a

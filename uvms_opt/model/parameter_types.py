@@ -14,9 +14,11 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ParameterError
 from .parameter_fields import _number
 
 __all__ = [
+    "UNCERTAINTY_GROUPS",
     "AddedMassCoefficients",
     "DragCoefficients",
     "Environment",
@@ -29,6 +31,28 @@ __all__ = [
     "UVMSParameters",
     "VehicleParameters",
 ]
+
+
+UNCERTAINTY_GROUPS: tuple[str, ...] = (
+    "vehicle_inertia", "added_mass", "drag", "lift", "link_mass", "link_drag", "water_density",
+)  # fmt: skip
+"""The parameter groups of :meth:`UVMSParameters.perturbed` (docs/model.md §5): the vehicle's
+mass and moments of inertia; its added mass; its drag; its lift; the links' masses; the
+links' drag coefficients (cross-flow and axial); the water density of the links' added mass."""
+
+
+def _check_groups(groups: Mapping[str, float] | None) -> dict[str, float] | None:
+    """``groups`` checked: known names, each error a finite number in (-1, 1)."""
+    if groups is None:
+        return None
+    out: dict[str, float] = {}
+    for name, value in groups.items():
+        if name not in UNCERTAINTY_GROUPS:
+            raise ParameterError(
+                f"groups.{name}", f"unknown group; expected one of {list(UNCERTAINTY_GROUPS)}"
+            )
+        out[name] = _number(value, f"groups.{name}", low=-0.999, high=0.999)
+    return out
 
 
 def _scale_fields(obj: Any, factors: Mapping[str, float]) -> Any:
@@ -294,7 +318,10 @@ class UVMSParameters:
         return replace(self, vehicle=replace(self.vehicle, **vehicle_changes))
 
     def perturbed(
-        self, relative: float = 0.1, rng: np.random.Generator | None = None
+        self,
+        relative: float = 0.1,
+        rng: np.random.Generator | None = None,
+        groups: Mapping[str, float] | None = None,
     ) -> UVMSParameters:
         """Return the plant's parameters: inertia and hydrodynamics off by ``relative``.
 
@@ -309,38 +336,51 @@ class UVMSParameters:
             Relative error, in [0, 1).
         rng
             Seeded generator for the random-sign mode, or None for all ``+``.
+        groups
+            Signed relative error per parameter group of
+            :data:`UNCERTAINTY_GROUPS`, each in (-1, 1) (a group not named
+            takes ``+relative``); ``rng`` is then not used.
+
+        Raises
+        ------
+        ParameterError
+            Field ``groups``: an unknown group or an error outside (-1, 1).
         """
         relative = _number(relative, "relative", low=0.0, high=0.999)
+        by_group = _check_groups(groups)
 
-        def factor() -> float:
+        def factor(group: str) -> float:
+            if by_group is not None:
+                return 1.0 + by_group.get(group, relative)
             if rng is None:
                 return 1.0 + relative
             return 1.0 + relative * (1.0 if rng.random() < 0.5 else -1.0)
 
-        def scaled(obj: Any) -> Any:
-            return _scale_fields(obj, {f.name: factor() for f in fields(obj)})
+        def scaled(obj: Any, group: str) -> Any:
+            return _scale_fields(obj, {f.name: factor(group) for f in fields(obj)})
 
         v = self.vehicle
-        inertia = v.inertia * np.array([factor() for _ in range(3)])
+        # the draws' order (random mode) is the keyword order: inertia, then mass
+        inertia = v.inertia * np.array([factor("vehicle_inertia") for _ in range(3)])
         inertia.setflags(write=False)
         vehicle = replace(
             v,
-            mass=v.mass * factor(),
+            mass=v.mass * factor("vehicle_inertia"),
             inertia=inertia,
-            added_mass=scaled(v.added_mass),
-            drag=scaled(v.drag),
-            lift=scaled(v.lift),
+            added_mass=scaled(v.added_mass, "added_mass"),
+            drag=scaled(v.drag, "drag"),
+            lift=scaled(v.lift, "lift"),
         )
         m = self.manipulator
-        links = tuple(replace(link, mass=link.mass * factor()) for link in m.links)
+        links = tuple(replace(link, mass=link.mass * factor("link_mass")) for link in m.links)
         manipulator = replace(
             m,
             links=links,
-            drag_coefficient=m.drag_coefficient * factor(),
-            axial_coefficient=m.axial_coefficient * factor(),
+            drag_coefficient=m.drag_coefficient * factor("link_drag"),
+            axial_coefficient=m.axial_coefficient * factor("link_drag"),
         )
         # The links' added mass scales with rho (docs/model.md §4); rho sets nothing else.
-        environment = replace(self.environment, rho=self.environment.rho * factor())
+        environment = replace(self.environment, rho=self.environment.rho * factor("water_density"))
         return replace(self, vehicle=vehicle, manipulator=manipulator, environment=environment)
 
     def without_arm(self) -> UVMSParameters:

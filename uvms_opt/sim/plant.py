@@ -13,13 +13,13 @@ from dataclasses import replace
 import numpy as np
 
 from ..allocation.faults import Fault
-from ..model.currents import CurrentModel, NoCurrent, paper_current
+from ..model.currents import CurrentModel, NoCurrent, varied_paper_current
 from ..model.integration import integrate_period
 from ..model.parameters import UVMSParameters
 from ..model.uvms import UVMSModel
 from .scenario import PlantConfig
 
-__all__ = ["Plant", "actuation_parameters", "plant_parameters"]
+__all__ = ["Plant", "actuation_parameters", "plant_current", "plant_parameters"]
 
 
 def actuation_parameters(params: UVMSParameters, config: PlantConfig) -> UVMSParameters:
@@ -39,15 +39,27 @@ def plant_parameters(
 ) -> UVMSParameters:
     """The true plant's parameters: uncertainty, payload and actuation of ``config``.
 
-    The random-sign uncertainty draws from ``rng`` (the run's generator).
+    The random-sign uncertainty draws from ``rng`` (the run's generator); the
+    ``"group"`` mode takes each group's signed error from the table.
     """
     params = actuation_parameters(nominal, config)
-    if config.uncertainty > 0.0:
+    if config.uncertainty_mode == "group":
+        params = params.perturbed(config.uncertainty, None, config.uncertainty_groups or {})
+    elif config.uncertainty > 0.0:
         signs = rng if config.uncertainty_mode == "random" else None
         params = params.perturbed(config.uncertainty, signs)
     if config.payload_mass > 0.0 or config.payload_net_weight != 0.0:
         params = params.with_payload(config.payload_mass, config.payload_net_weight)
     return params
+
+
+def plant_current(config: PlantConfig) -> CurrentModel:
+    """The current of ``config``: none, (38), or (38) varied (scale, phases, heading)."""
+    if config.current != "paper":
+        return NoCurrent()
+    return varied_paper_current(
+        config.current_scale, config.current_phase_deg, config.current_heading_deg
+    )
 
 
 class Plant:
@@ -111,7 +123,7 @@ class Plant:
     ) -> Plant:
         """The plant of a scenario's ``[plant]`` table."""
         model = UVMSModel(plant_parameters(nominal, config, rng))
-        current = paper_current() if config.current == "paper" else NoCurrent()
+        current = plant_current(config)
         return cls(model, current, period, config.substeps, xi, zeta, config.fault)
 
     def step(self, t: float, f_command: np.ndarray) -> None:

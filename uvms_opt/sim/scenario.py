@@ -49,6 +49,7 @@ from ..exceptions import ConfigError, ParameterError
 from ..io import check_depth, read_json
 from ..model.parameter_schema import check_payload
 from ..model.parameters import UVMSParameters, load_parameters
+from ..names import check_name
 from ..planning.config import PlannerConfig, load_scenario, merge_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
@@ -100,6 +101,14 @@ class PlantConfig:
         Actuator bounds [N], [N·m] (the plant's and the allocator's).
     substeps
         RK4 steps per control period.
+    uncertainty_groups
+        With ``uncertainty_mode = "group"``: the signed relative error per
+        parameter group (:data:`~uvms_opt.model.parameter_types.UNCERTAINTY_GROUPS`;
+        a group not named takes ``+uncertainty``); else None.
+    current_scale, current_phase_deg, current_heading_deg
+        The paper's current varied (:func:`~uvms_opt.model.currents.varied_paper_current`):
+        a factor on its mean and amplitudes [-], a phase per NED axis [deg],
+        the direction of its mean flow from north [deg].
     fault
         From ``fault.start`` [s] the actuator ``fault.actuator`` (index into
         F_td: 0..4 thrusters, then joints) is stuck at the command
@@ -117,6 +126,10 @@ class PlantConfig:
     max_torque: float
     substeps: int
     fault: Fault | None = None
+    uncertainty_groups: Mapping[str, float] | None = None
+    current_scale: float = 1.0
+    current_phase_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    current_heading_deg: float = 0.0
 
     @classmethod
     def from_table(cls, d: Mapping[str, Any]) -> PlantConfig:
@@ -135,6 +148,10 @@ class PlantConfig:
             max_torque=c["max_torque"],
             substeps=c["substeps"],
             fault=None if f is None else Fault(f["actuator"], f["value"], f["start"]),
+            uncertainty_groups=c.get("uncertainty_groups"),
+            current_scale=c.get("current_scale", 1.0),
+            current_phase_deg=tuple(c.get("current_phase_deg", (0.0, 0.0, 0.0))),
+            current_heading_deg=c.get("current_heading_deg", 0.0),
         )
 
 
@@ -161,9 +178,15 @@ class SensorConfig:
     def from_table(cls, d: Mapping[str, Any], n_joints: int) -> SensorConfig:
         """Validated from the ``[sensors]`` table (angles in degrees; :data:`SENSORS_TABLE`)."""
         c = SENSORS_TABLE.check(d, "sensors")
-        mean = [c["position_mean"]] * 3
-        mean += [np.radians(c["attitude_mean_deg"])] * 3
-        mean += [np.radians(c["joint_mean_deg"])] * n_joints
+        joints = c["joint_mean_deg"]
+        if isinstance(joints, list) and len(joints) != n_joints:
+            raise ParameterError(
+                "sensors.joint_mean_deg",
+                f"expected one number or a list of {n_joints} (one per joint), got {len(joints)}",
+            )
+        mean = list(c["position_mean"])  # a number stands for equal entries
+        mean += list(np.radians(c["attitude_mean_deg"]))
+        mean += list(np.radians(joints if isinstance(joints, list) else [joints] * n_joints))
         sigma = [c["position_sigma"]] * 3
         sigma += [np.radians(c["attitude_sigma_deg"])] * 3
         sigma += [np.radians(c["joint_sigma_deg"])] * n_joints
@@ -238,9 +261,7 @@ class Scenario:
         seed = d.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
             raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
-        name = d.get("name")
-        if not isinstance(name, str) or not name:
-            raise ParameterError("name", f"expected a non-empty string, got {name!r}")
+        name = check_name("name", d.get("name"))  # a file name part: not a path
         est = table(d, "estimator")
         duration = checked.get("duration")
         planner = PlannerConfig.from_scenario(d, trajectory)

@@ -15,6 +15,7 @@ from typing import Any
 
 from ..control.config import CONTROLLERS
 from ..exceptions import ParameterError
+from ..model.parameter_types import UNCERTAINTY_GROUPS
 from ..planning.config import PLANNER_TABLE
 from ..schema import (
     AnyOf,
@@ -51,13 +52,45 @@ arrays are allocated up front (their size: docs/reliability.md, *Input files*)."
 _FINITE = Number()
 _GAINS = Vector(_FINITE, "n_dof", broadcast=True)
 
+_UNCERTAINTY_GROUPS = Table(
+    {name: Number(-0.5, 0.5) for name in UNCERTAINTY_GROUPS},
+    optional=frozenset(UNCERTAINTY_GROUPS),
+    summary="[plant.uncertainty_groups]",
+)
+
+_CURRENT_KEYS = ("current_scale", "current_phase_deg", "current_heading_deg")
+
+
+def _plant_relations(d: dict[str, Any], path: str, ctx: Context) -> None:
+    """The group errors only in the group mode; the current's keys only on the paper's current.
+
+    ``uncertainty_groups`` needs ``uncertainty_mode = "group"``, the ``current_*`` keys
+    ``current = "paper"``.
+    """
+    if "uncertainty_groups" in d and d["uncertainty_mode"] != "group":
+        raise ParameterError(
+            f"{path}.uncertainty_groups",
+            f'read only with uncertainty_mode = "group", got {d["uncertainty_mode"]!r}',
+        )
+    for key in _CURRENT_KEYS:
+        if key in d and d["current"] != "paper":
+            raise ParameterError(
+                f"{path}.{key}", f'varies the paper\'s current: needs current = "paper", '
+                f"got {d['current']!r}",
+            )  # fmt: skip
+
+
 PLANT_TABLE = Table(
     {
         "uncertainty": Number(0.0, 0.5),
-        "uncertainty_mode": Choice(("plus", "random")),
+        "uncertainty_mode": Choice(("plus", "random", "group")),
+        "uncertainty_groups": _UNCERTAINTY_GROUPS,
         "payload_mass": Number(0.0, 100.0, unit="kg"),
         "payload_net_weight": Number(-1e3, 1e3, unit="N"),
         "current": Choice(("paper", "none")),
+        "current_scale": Number(0.0, 10.0),
+        "current_phase_deg": Vector(Number(-360.0, 360.0, unit="deg"), 3, broadcast=True),
+        "current_heading_deg": Number(-360.0, 360.0, unit="deg"),
         "time_constant": Number(0.0, 10.0, unit="s"),
         "efficiency": Number(0.01, 1.0),
         "max_thrust": Number(1e-3, 1e4, unit="N"),
@@ -71,18 +104,21 @@ PLANT_TABLE = Table(
             }
         ),
     },
-    optional=frozenset({"fault"}),
+    optional=frozenset({"fault", "uncertainty_groups", *_CURRENT_KEYS}),
+    relations=(_plant_relations,),
     summary="[plant]",
 )
 """The ``[plant]`` table (:class:`~.scenario.PlantConfig`, docs/model.md §11)."""
 
 SENSORS_TABLE = Table(
     {
-        "position_mean": Number(-1.0, 1.0, unit="m"),
+        "position_mean": Vector(Number(-1.0, 1.0, unit="m"), 3, broadcast=True),
         "position_sigma": Number(0.0, 1.0, unit="m"),
-        "attitude_mean_deg": Number(-10.0, 10.0, unit="deg"),
+        "attitude_mean_deg": Vector(Number(-10.0, 10.0, unit="deg"), 3, broadcast=True),
         "attitude_sigma_deg": Number(0.0, 10.0, unit="deg"),
-        "joint_mean_deg": Number(-10.0, 10.0, unit="deg"),
+        "joint_mean_deg": AnyOf(  # the number of joints is the model's (checked there)
+            (Number(-10.0, 10.0, unit="deg"), Vector(Number(-10.0, 10.0, unit="deg"), None))
+        ),
         "joint_sigma_deg": Number(0.0, 10.0, unit="deg"),
         "dropout": Number(0.0, 0.9),
     },
