@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import interrupts
 from ..exceptions import ConfigError, ParameterError
 from ..io import atomic_write_json, read_json
 from ..planning.config import merge_scenario
@@ -28,6 +27,13 @@ from .executors import Executor, LocalExecutor
 from .table import arrow_table, make_row, write_table
 
 __all__ = ["CampaignResult", "run_campaign", "run_task"]
+
+try:  # the command line's SIGINT handling (issue 15), where present
+    from ..interrupts import check as _interrupt_check
+except ImportError:  # pragma: no cover - without it SIGINT raises KeyboardInterrupt at once
+
+    def _interrupt_check() -> None:
+        return None
 
 SPEC_FILE = "campaign.json"
 RUNS = "runs"
@@ -236,7 +242,7 @@ def run_campaign(
             n_failed += row["status"] in ("failed", "diverged")
             if bar is not None:
                 bar(len(finished), total, n_failed)
-            interrupts.check()  # SIGINT: stop between runs; the finished ones are kept
+            _interrupt_check()  # SIGINT: stop between runs; the finished ones are kept
     finally:
         if own:
             ex.close()
