@@ -154,3 +154,17 @@ def test_summary_statistics_on_known_data() -> None:
     # all five differences positive: the exact two-sided p is 2 / 2^5
     q = paired([2.0, 4.0, 6.0, 8.0, 10.0], [1.0, 2.0, 3.0, 4.0, 5.0])
     assert q["p_wilcoxon"] == pytest.approx(2 / 32) and q["median"] == 3.0
+
+
+def test_cli_checks_vary_and_out_first(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from uvms_opt.cli import main
+
+    args = ["campaign", "--methods", "proposed_c1", "--runs", "2", "--out", str(tmp_path / "c")]
+    assert main([*args, "--vary", "wind=1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown name 'wind'" in err and "payload_mass" in err
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    assert main([*args[:-1], str(tmp_path / "other")]) == 2
+    assert "no campaign.json" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()

@@ -13,11 +13,13 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..exceptions import UvmsError
-from . import bench_cmd, compare_cmd, model_cmd, plan_cmd, report_cmd, simulate_cmd
+from . import bench_cmd, campaign_cmd, compare_cmd, model_cmd, plan_cmd, report_cmd, simulate_cmd
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (model_cmd, plan_cmd, simulate_cmd, compare_cmd, report_cmd, bench_cmd)
+_COMMANDS = (
+    model_cmd, plan_cmd, simulate_cmd, compare_cmd, campaign_cmd, report_cmd, bench_cmd,
+)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
