@@ -2,8 +2,8 @@
 
 Run (qpbenchmark installed: ``pip install qpbenchmark``; it is not a dependency)::
 
-    uvms-opt bench solvers --scenario all --out out/bench      # writes out/bench/problems/
-    UVMS_QP_SET=out/bench/problems qpbenchmark benchmarks/uvms_opt_qps.py run
+    uvms-opt bench solvers --scenario all --out out/bench/solvers  # writes its problems/
+    UVMS_QP_SET=out/bench/solvers/problems qpbenchmark benchmarks/uvms_opt_qps.py run
 
 qpbenchmark loads this file and instantiates the :class:`~qpbenchmark.test_set.TestSet`
 subclass named after it (``uvms_opt_qps`` → ``UvmsOptQps``). Each problem is a
@@ -31,7 +31,7 @@ from qpbenchmark.tolerance import Tolerance
 
 from uvms_opt.bench.problems import load_problems
 
-_DEFAULT = Path(__file__).resolve().parents[1] / "out" / "bench" / "problems"
+_DEFAULT = Path(__file__).resolve().parents[1] / "out" / "bench" / "solvers" / "problems"
 
 
 class UvmsOptQps(TestSet):
@@ -58,7 +58,7 @@ class UvmsOptQps(TestSet):
 
     @property
     def folder(self) -> Path:
-        """The problem-set folder (``$UVMS_QP_SET``, default ``out/bench/problems``)."""
+        """The problem-set folder (``$UVMS_QP_SET``, default ``out/bench/solvers/problems``)."""
         return Path(os.environ.get("UVMS_QP_SET", _DEFAULT))
 
     def define_tolerances(self) -> None:

@@ -84,25 +84,30 @@ def test_solve_two_backends_and_a_failing_one(recorded, monkeypatch) -> None:
 
 
 def test_cli_quick(tmp_path) -> None:
-    out = tmp_path / "b"
-    for bench in ("solvers", "step", "sim"):
-        argv = ["bench", bench, "--quick", "--out", str(out)]
+    base = tmp_path / "b"
+    for bench in ("solvers", "step", "sim"):  # one folder per benchmark: each is one set
+        argv = ["bench", bench, "--quick", "--out", str(base / bench)]
         if bench != "step":
             argv += ["--scenario", "line"]
         assert main(argv) == 0
     for name in ("solvers", "step", "sim"):
+        out = base / name
+        assert json.loads((out / "manifest.json").read_text())["command"].startswith(
+            f"uvms-opt bench {name}"
+        )
         record = json.loads((out / f"{name}.json").read_text())
         assert record["command"].startswith(f"uvms-opt bench {name}")
         assert record["machine"]["cpu"] and record["versions"]["numpy"]
         md = (out / f"{name}.md").read_text()
         assert md.startswith("# ") and "| " in md
+    out = base / "solvers"
     solvers = json.loads((out / "solvers.json").read_text())
     rows = solvers["summaries"]["all"]
     assert {r["backend"] for r in rows} >= {"daqp", "cvxpy-clarabel"}
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)
     assert (out / "solvers.png").read_bytes()[:4] == b"\x89PNG"
     assert len(bp.load_problems(out / "problems")) == solvers["problems"]
-    step = json.loads((out / "step.json").read_text())
+    step = json.loads((base / "step" / "step.json").read_text())
     assert all(math.isfinite(t["median_us"]) for t in step["timings"])
-    sim = json.loads((out / "sim.json").read_text())
+    sim = json.loads((base / "sim" / "sim.json").read_text())
     assert all(r["rtf"] > 0 for r in sim["runs"])

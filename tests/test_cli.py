@@ -109,7 +109,14 @@ def test_simulate_writes_parquet_and_json(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == [
         "line_proposed_c1.json",
         "line_proposed_c1.parquet",
+        "manifest.json",
     ]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert [f["path"] for f in manifest["files"]] == [
+        "line_proposed_c1.json",
+        "line_proposed_c1.parquet",
+    ]
+    assert manifest["command"] == f"uvms-opt simulate --scenario line --out {out}"
     rec = json.loads((out / "line_proposed_c1.json").read_text())
     assert rec["status"] == "ok" and rec["metrics"]["sim_s"] == pytest.approx(30.0)
     assert rec["components"]["controller"] == "proposed"
@@ -226,6 +233,7 @@ def test_compare_unknown_method_is_named(tmp_path, capsys):
 
 def test_simulate_help_lists_every_registered_part(capsys):
     from uvms_opt.control import CONTROLLERS
+    from uvms_opt.planning.trajectories import TRAJECTORY_KINDS
     from uvms_opt.sim import ALLOCATORS, ESTIMATORS, PLANNERS
 
     with pytest.raises(SystemExit):
@@ -235,6 +243,20 @@ def test_simulate_help_lists_every_registered_part(capsys):
         for entry in reg.values():
             assert f"{entry.name}  " in text and entry.summary in text, entry.name
     assert "[needs: disturbance estimate]" in text
+    assert "trajectory kinds ([trajectory] kind = ...):" in text
+    for line in TRAJECTORY_KINDS.help().splitlines():
+        assert line in text, line
+
+
+@pytest.mark.parametrize(
+    "command", [[], ["plan"], ["simulate"], ["compare"], ["report"], ["bench", "step"]]
+)
+def test_every_help_states_the_exit_statuses(capsys, command):
+    with pytest.raises(SystemExit):
+        main([*command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "exit status: 0 done, every run ok; 1 done, but a run" in text
+    assert "2 bad input" in text and "130 interrupted" in text
 
 
 def test_plan_with_the_hqp(tmp_path, capsys):
@@ -278,12 +300,35 @@ def test_a_bad_out_fails_at_once_and_writes_nothing(tmp_path, capsys, command, w
     assert afile.read_text() == "keep"
 
 
-def test_an_output_file_name_taken_by_a_folder(tmp_path, capsys):
+def test_an_out_holding_what_no_run_wrote_is_refused_at_once(tmp_path, capsys):
     (tmp_path / "plan.json").mkdir()
+    (tmp_path / "notes.txt").write_text("mine")
     assert main(["plan", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "plan.json" in err[0] and "is a folder" in err[0]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json"]
+    assert len(err) == 1 and "'notes.txt', 'plan.json/'" in err[0] and "holds 2 entries" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "plan.json"]
+    assert sorted(p.name for p in tmp_path.parent.iterdir() if tmp_path.name in p.name) == [
+        tmp_path.name
+    ]  # no staging folder beside it
+
+
+def test_a_rerun_replaces_the_earlier_set_whole(tmp_path, capsys):
+    src = _scenario_file(tmp_path, _short(_line_toml(), 2.0))
+    out = tmp_path / "out"
+    args = ["compare", "--scenario", str(src), "--out", str(out)]
+    assert main([*args, "--methods", "proposed_c1,idc_c1,hinf_ekf_c1"]) == 0
+    assert len(list((out / "runs").iterdir())) == 6
+    assert main([*args, "--methods", "proposed_c1"]) == 0  # fewer methods: no stale file
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [
+        "line_proposed_c1.json",
+        "line_proposed_c1.parquet",
+    ]
+    from uvms_opt.outputs import verify
+
+    assert verify(out) == []
+    c = json.loads((out / "comparison.json").read_text())
+    assert list(c["scenarios"]["line"]["methods"]) == ["proposed_c1"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scenario.toml"]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's")

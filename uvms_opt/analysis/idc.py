@@ -344,7 +344,7 @@ def residual_comparison(
         δ_true: the EKF run's own δ_true holds the plant's reaction to the
         noisy command (thruster lag), which the noise term already counts.
     """
-    if not result.ok:
+    if not result.completed:
         raise ParameterError("result", f"the run did not finish: {result.message}")
     measured = result.delta_true - result.delta_hat
     signal = result.delta_true if delta_signal is None else np.asarray(delta_signal, dtype=float)

@@ -141,7 +141,7 @@ def bandwidth_analysis(
             simulate(sc, planner, controller),
         )
     base_exact, base_ekf = runs[T0]
-    if not (base_exact.ok and base_ekf.ok):
+    if not (base_exact.completed and base_ekf.completed):
         raise ParameterError("scenario", "the runs at the scenario's T diverged")
     lins = []
     for k in _noise_points(base_ekf):
@@ -164,9 +164,9 @@ def bandwidth_analysis(
     for t in Ts:
         ex, ek = runs[t]
         status.append((ex.status, ek.status))
-        c_ex = residual_comparison(ex, t, dt, "exact") if ex.ok else None
+        c_ex = residual_comparison(ex, t, dt, "exact") if ex.completed else None
         c_ek = None
-        if ek.ok and ex.ok and ek.time.shape == ex.time.shape:
+        if ek.completed and ex.completed and ek.time.shape == ex.time.shape:
             c_ek = residual_comparison(ek, t, dt, "ekf", noise(t), delta_signal=ex.delta_true)
         residuals.append((c_ex, c_ek))
     grid = np.unique(np.concatenate([np.geomspace(0.02, 2.0, 31), Ts]))

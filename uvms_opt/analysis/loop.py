@@ -187,7 +187,7 @@ class SampledLoop:
 
         Rows k = 1 … N−2 (s_0 has no previous period); row i is sample k = i + 1.
         """
-        if not result.ok:
+        if not result.completed:
             raise ParameterError("result", f"the run did not finish: {result.message}")
         n = result.time.shape[0] - 1
         if n < 2:

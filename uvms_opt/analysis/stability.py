@@ -82,7 +82,7 @@ def stability_analysis(
     mean_pts = sloop.mean_run(scenario.duration)
     lin = sloop.linearize_along(mean_pts, n_points)
     run = simulate(scenario, planner, controller)
-    if not run.ok:
+    if not run.completed:
         raise ParameterError("scenario", f"the harness run diverged: {run.message}")
     noisy_pts = sloop.operating_points(run)
     rows = [int(np.searchsorted(noisy_pts.k, p.k)) for p in lin.points]

@@ -18,11 +18,11 @@ from __future__ import annotations
 import argparse
 import io
 import math
-from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from .common import output_folder
+from ..outputs import OutputFolder
+from .common import EXIT_STATUS_HELP, output_folder, progress_line
 
 __all__ = ["STEP_TARGETS_US", "add_parser", "run"]
 
@@ -42,15 +42,22 @@ SIM_TARGETS: dict[str, float] = {"proposed_c1": 50.0, "proposed_hqp_qp": 20.0}
 
 def add_parser(sub: Any) -> None:
     """Register the subcommand."""
-    p = sub.add_parser("bench", help="benchmarks: QP solvers, control-step latency, sim speed")
+    p = sub.add_parser(
+        "bench", help="benchmarks: QP solvers, control-step latency, sim speed",
+        epilog=EXIT_STATUS_HELP,
+    )  # fmt: skip
     bsub = p.add_subparsers(dest="bench", metavar="BENCH", required=True)
     for name, text in (
         ("solvers", "record the library's QPs in closed loop and solve them with every backend"),
         ("step", "latency of one control step by component"),
         ("sim", "real-time factor of each method of `uvms-opt compare`"),
     ):
-        b = bsub.add_parser(name, help=text)
-        b.add_argument("--out", required=True, metavar="DIR", help="output folder")
+        b = bsub.add_parser(name, help=text, epilog=EXIT_STATUS_HELP)
+        b.add_argument(
+            "--out", required=True, metavar="DIR",
+            help="output folder, written as one set (replaced whole when complete): "
+            "one folder per benchmark",
+        )  # fmt: skip
         b.add_argument("--quick", action="store_true", help="smoke test (seconds, not minutes)")
         if name in ("solvers", "sim"):
             b.add_argument(
@@ -123,18 +130,18 @@ _FILES = {
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the chosen benchmark and write its files."""
-    folders = ("problems",) if args.bench == "solvers" else ()
-    out = output_folder(args.out, files=_FILES[args.bench], folders=folders)  # before computing
-    if args.bench == "solvers":
-        return _solvers(args, out)
-    if args.bench == "step":
-        return _step(args, out)
-    return _sim(args, out)
+    """Run the chosen benchmark and write its files (staged, then put in place as one set)."""
+    out = output_folder(args.out, _FILES[args.bench], args.command_line)  # before computing
+    bench = {"solvers": _solvers, "step": _step, "sim": _sim}[args.bench]
+    with out:
+        code = bench(args, out)
+    names = ", ".join(str(out.target / n) for n in _FILES[args.bench])
+    print(f"wrote {names} (manifest.json)")
+    return code
 
 
 # ----------------------------------------------------------------------------- solvers
-def _solvers(args: argparse.Namespace, out: Path) -> int:
+def _solvers(args: argparse.Namespace, out: OutputFolder) -> int:
     from ..bench.problems import record, save_problems
     from ..bench.solvers import fastest_accurate, solve_set, summarize
     from ..qp.solve import DEFAULT_BACKEND
@@ -143,13 +150,13 @@ def _solvers(args: argparse.Namespace, out: Path) -> int:
     head = _header(args)
     records: list[Any] = []
     for sc in scenarios:
-        recs = record(sc, progress=lambda line: print(line, flush=True))
+        recs = record(sc, progress=progress_line)
         for r in recs:
             r.name = f"p{len(records):06d}"
             records.append(r)
-    save_problems(records, out / "problems", meta={"command": head["command"]})
-    print(f"recorded {len(records)} problems -> {out / 'problems'}", flush=True)
-    outcomes, refs = solve_set(records, progress=lambda line: print(line, flush=True))
+    save_problems(records, out.path("problems"), meta={"command": head["command"]})
+    print(f"recorded {len(records)} problems -> {out.target / 'problems'}", flush=True)
+    outcomes, refs = solve_set(records, progress=progress_line)
     binding = {r.name for r in records if not r.unconstrained_feasible}
     groups: dict[str, Any] = {"all": summarize(outcomes)}
     active = [o for o in outcomes if o.problem in binding]
@@ -197,11 +204,10 @@ def _solvers(args: argparse.Namespace, out: Path) -> int:
         "",
         f"Failures (not success, per problem) are listed in solvers.json ({len(failures)}).",
     ]
-    atomic_write_json(out / "solvers.json", record_json)
-    atomic_write_text(out / "solvers.md", "\n".join(lines) + "\n")
-    atomic_write_bytes(out / "solvers.png", _solvers_png(groups["all"]))
+    atomic_write_json(out.path("solvers.json"), record_json)
+    atomic_write_text(out.path("solvers.md"), "\n".join(lines) + "\n")
+    atomic_write_bytes(out.path("solvers.png"), _solvers_png(groups["all"]))
     print("\n".join(lines[-20:]))
-    print(f"wrote {out / 'solvers.json'}, {out / 'solvers.md'}, {out / 'solvers.png'}")
     return 0
 
 
@@ -247,12 +253,12 @@ def _solvers_png(rows: list[Any]) -> bytes:
 
 
 # ----------------------------------------------------------------------------- step
-def _step(args: argparse.Namespace, out: Path) -> int:
+def _step(args: argparse.Namespace, out: OutputFolder) -> int:
     from ..bench.components import step_timings
 
     head = _header(args)
     timings = step_timings(calls=50 if args.quick else 3000,
-                           progress=lambda line: print(line, flush=True))  # fmt: skip
+                           progress=progress_line)  # fmt: skip
     targets = []
     for t in timings:
         bound = STEP_TARGETS_US.get(t.name)
@@ -268,21 +274,20 @@ def _step(args: argparse.Namespace, out: Path) -> int:
         met = "" if bound is None else ("yes" if t.median_us <= bound else "**no**")
         lines.append(f"| {t.name} | {t.median_us:.2f} | {t.p99_us:.2f} | {t.calls} | "
                      f"{'' if bound is None else f'{bound:.0f}'} | {met} |")  # fmt: skip
-    atomic_write_json(out / "step.json", record_json)
-    atomic_write_text(out / "step.md", "\n".join(lines) + "\n")
-    print(f"wrote {out / 'step.json'}, {out / 'step.md'}")
+    atomic_write_json(out.path("step.json"), record_json)
+    atomic_write_text(out.path("step.md"), "\n".join(lines) + "\n")
     return 0
 
 
 # ----------------------------------------------------------------------------- sim
-def _sim(args: argparse.Namespace, out: Path) -> int:
+def _sim(args: argparse.Namespace, out: OutputFolder) -> int:
     from ..bench.components import SIM_METHODS, sim_speed
 
     scenarios = _scenarios(args.scenario, args.quick)
     head = _header(args)
     methods = ("proposed_c1", "proposed_hqp_qp") if args.quick else SIM_METHODS
     rows = sim_speed(scenarios, methods, runs=1 if args.quick else 3,
-                     progress=lambda line: print(line, flush=True))  # fmt: skip
+                     progress=progress_line)  # fmt: skip
     targets = [
         {"scenario": r["scenario"], "method": r["method"], "target": SIM_TARGETS[r["method"]],
          "rtf": r["rtf"], "met": r["rtf"] >= SIM_TARGETS[r["method"]]}
@@ -303,7 +308,6 @@ def _sim(args: argparse.Namespace, out: Path) -> int:
             f"{r['rtf']:.1f} | {r['rtf_median']:.1f} | {r['compute_us_median']:.0f} | "
             f"{'' if bound is None else f'≥ {bound:.0f}×'} | {met} |"
         )
-    atomic_write_json(out / "sim.json", record_json)
-    atomic_write_text(out / "sim.md", "\n".join(lines) + "\n")
-    print(f"wrote {out / 'sim.json'}, {out / 'sim.md'}")
+    atomic_write_json(out.path("sim.json"), record_json)
+    atomic_write_text(out.path("sim.md"), "\n".join(lines) + "\n")
     return 0

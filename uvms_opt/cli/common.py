@@ -1,27 +1,32 @@
 """What the subcommands share: the output folder checked before computing, the parts' help.
 
-Every subcommand checks its ``--out`` first (:func:`output_folder`), so that a
-folder that cannot be written fails at once, with one line and nothing
-written, instead of after the computation. The help lists what the
-registries hold (:data:`REGISTRIES_HELP`), imported only when help is printed.
+Every subcommand checks its ``--out`` first (:func:`output_folder`, an
+:class:`~uvms_opt.outputs.OutputFolder`): a folder that cannot be written, or
+that holds files no earlier run's manifest lists, fails at once with one line
+and nothing written, instead of after the computation; the names it will write
+are checked next (``expect``), then the work runs and the files are staged
+and put in place as one set. The help lists what the registries hold
+(:data:`REGISTRIES_HELP`), imported only when help is printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 from collections.abc import Iterable
-from pathlib import Path
 
-from ..exceptions import ConfigError
+from .. import interrupts
+from ..outputs import OutputFolder
 
 __all__ = [
+    "EXIT_STATUS_HELP",
     "PAPER_METHODS_HELP",
     "PLANNERS_HELP",
     "REGISTRIES_HELP",
+    "TRAJECTORIES_HELP",
     "HelpFormatter",
     "output_folder",
+    "progress_line",
     "registries_help",
 ]
 
@@ -31,56 +36,50 @@ PLANNERS_HELP = "{planners}"
 """Placeholder for the planners alone."""
 PAPER_METHODS_HELP = "{paper_methods}"
 """Placeholder for ``uvms-opt compare``'s default methods."""
+TRAJECTORIES_HELP = "{trajectories}"
+"""Placeholder for the trajectory kinds a scenario's ``[trajectory] kind`` may name."""
+
+EXIT_STATUS_HELP = (
+    "exit status: 0 done, every run ok; 1 done, but a run (or the plan) degraded or\n"
+    "diverged (its files are written; the message says why); 2 bad input or an output\n"
+    "that cannot be written (one line on stderr, nothing written); 130 interrupted\n"
+    "(SIGINT: one line, --out left as it was)."
+)
+"""The exit statuses, as every subcommand's help states them."""
 
 
 def output_folder(
-    value: str | os.PathLike[str], files: Iterable[str] = (), folders: Iterable[str] = ()
-) -> Path:
-    """``value`` as the output folder, checked to be writable; nothing is created.
+    value: str | os.PathLike[str], files: Iterable[str] = (), command: str = ""
+) -> OutputFolder:
+    """``value`` as the output folder, checked; nothing is created before the ``with`` block.
 
     Parameters
     ----------
     value
-        The ``--out`` argument: an existing folder, or a path whose nearest
-        existing ancestor is a writable folder.
-    files, folders
-        Names inside it that will be written as files or folders: one that
-        exists as the other kind is an error.
+        The ``--out`` argument (:class:`~uvms_opt.outputs.OutputFolder`).
+    files
+        Names inside it that will be written (more can be added with ``expect``).
+    command
+        The command line, for the manifest.
 
     Raises
     ------
     ConfigError
         Field ``out``, one line: what is wrong with the path.
     """
-    out = Path(value)
-    if out.exists() and not out.is_dir():
-        raise ConfigError("out", f"{str(out)!r} exists and is not a folder")
-    base = out
-    while not base.exists():
-        if base.parent == base:
-            break
-        base = base.parent
-    if not base.is_dir():
-        raise ConfigError("out", f"{str(out)!r} cannot be made: {str(base)!r} is not a folder")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise ConfigError("out", f"{str(out)!r} cannot be written: no permission in {str(base)!r}")
-    try:  # what the permission bits do not tell (a read-only file system, /proc)
-        with tempfile.TemporaryFile(dir=base):
-            pass
-    except OSError as exc:
-        raise ConfigError("out", f"{str(out)!r} cannot be written: {exc.strerror}") from None
-    for name in files:
-        if (out / name).is_dir():
-            raise ConfigError("out", f"{str(out / name)!r} is a folder; a file is written there")
-    for name in folders:
-        p = out / name
-        if p.exists() and not p.is_dir():
-            raise ConfigError("out", f"{str(p)!r} is not a folder; a folder is written there")
+    out = OutputFolder(value, command=command)
+    out.expect(files)
     return out
 
 
+def progress_line(line: str) -> None:
+    """Print a progress line; a safe point for an interrupt (:mod:`uvms_opt.interrupts`)."""
+    interrupts.check()
+    print(line, flush=True)
+
+
 def registries_help() -> str:
-    """The planners, controllers, estimators and allocators by name, one line each."""
+    """The planners, controllers, estimators, allocators and trajectory kinds, one line each."""
     from ..control.config import CONTROLLERS
     from ..sim.components import ALLOCATORS, ESTIMATORS, PLANNERS
 
@@ -90,13 +89,19 @@ def registries_help() -> str:
         ("estimators", ESTIMATORS), ("allocators", ALLOCATORS),
     ):  # fmt: skip
         parts.append(f"{title}:\n{reg.help()}")
-    return "\n\n".join(parts)
+    return "\n\n".join([*parts, _trajectories_help()])
 
 
 def _planners_help() -> str:
     from ..sim.components import PLANNERS
 
     return f"planners:\n{PLANNERS.help()}"
+
+
+def _trajectories_help() -> str:
+    from ..planning.trajectories import TRAJECTORY_KINDS
+
+    return f"trajectory kinds ([trajectory] kind = ...):\n{TRAJECTORY_KINDS.help()}"
 
 
 def _paper_methods_help() -> str:
@@ -109,6 +114,7 @@ _LAZY = {
     REGISTRIES_HELP: registries_help,
     PLANNERS_HELP: _planners_help,
     PAPER_METHODS_HELP: _paper_methods_help,
+    TRAJECTORIES_HELP: _trajectories_help,
 }
 
 
@@ -116,7 +122,8 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the description's and epilog's lines; fills the placeholders when help is printed.
 
     The placeholders (:data:`REGISTRIES_HELP`, :data:`PLANNERS_HELP`,
-    :data:`PAPER_METHODS_HELP`) import the registries only then, so that a
+    :data:`PAPER_METHODS_HELP`, :data:`TRAJECTORIES_HELP`) import the
+    registries only then, so that a
     command that fails on its arguments does not pay for them.
     """
 

@@ -9,7 +9,14 @@ from typing import Any
 
 import numpy as np
 
-from .common import PLANNERS_HELP, HelpFormatter, output_folder
+from .common import (
+    EXIT_STATUS_HELP,
+    PLANNERS_HELP,
+    TRAJECTORIES_HELP,
+    HelpFormatter,
+    output_folder,
+    progress_line,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -24,7 +31,7 @@ def add_parser(sub: Any) -> None:
         description="Plan on the planned state, before any run. The closed forms plan\n"
         "exactly what `uvms-opt simulate` follows; hqp plans offline with no disturbance\n"
         "estimate (in a run it plans each period with the controller's latest one).",
-        epilog=PLANNERS_HELP,
+        epilog=f"{PLANNERS_HELP}\n\n{TRAJECTORIES_HELP}\n\n{EXIT_STATUS_HELP}",
         formatter_class=HelpFormatter,
     )
     p.add_argument(
@@ -32,7 +39,10 @@ def add_parser(sub: Any) -> None:
         help="line, circle, tight, fault, or a scenario TOML path (its duration is the horizon)",
     )  # fmt: skip
     p.add_argument("--planner", default="c1", help="a planner name (listed below; default c1)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--out", required=True, metavar="DIR",
+        help="output folder, written as one set (replaced whole when complete)",
+    )  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -45,7 +55,7 @@ def _csv(columns: dict[str, np.ndarray]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, then write ``plan.csv``, ``plan.json`` and ``plan.png`` into ``--out``."""
-    out = output_folder(args.out, files=_FILES)  # before anything is computed
+    out = output_folder(args.out, _FILES, args.command_line)  # before anything is computed
     from .. import __version__
     from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
     from ..planning.figures import plan_figure_png
@@ -58,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     xi0 = model.initial_state()[0]
     plans = {}
     for name in dict.fromkeys((args.planner, "c1", "c2")):
-        print(f"planning {scenario.name} with {name} ...", flush=True)
+        progress_line(f"planning {scenario.name} with {name} ...")
         plans[name] = build_reference(name, model, scenario, xi0).offline_plan()
     plan = plans[args.planner]
     variant = "c1" if args.planner == "hqp" else args.planner
@@ -78,13 +88,15 @@ def run(args: argparse.Namespace) -> int:
     if args.planner == "hqp":
         summary["hqp"] = dict(scenario.table.get("planner", {}).get("hqp", {}))
     png = plan_figure_png(plans, f"{scenario.name}: planned vehicle and joint motion")
-    atomic_write_text(out / "plan.csv", _csv(plan.columns()))
-    atomic_write_json(out / "plan.json", summary)
-    atomic_write_bytes(out / "plan.png", png)
+    with out:  # staged, then put in place as one set
+        atomic_write_text(out.path("plan.csv"), _csv(plan.columns()))
+        atomic_write_json(out.path("plan.json"), summary)
+        atomic_write_bytes(out.path("plan.png"), png)
     s = plan.summary()
     print(
         f"{args.planner}: {plan.status}; max |e_pos| {s['max_error_position_m'] * 1e3:.3f} mm, "
         f"int ||zeta||^2 {s['int_zeta_sq']:.4f}, int ||zeta_dot||^2 {s['int_zeta_dot_sq']:.4f}"
     )
-    print(f"wrote {out / 'plan.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
+    t = out.target
+    print(f"wrote {t / 'plan.csv'}, {t / 'plan.json'}, {t / 'plan.png'} (manifest.json)")
     return 0 if plan.ok else 1

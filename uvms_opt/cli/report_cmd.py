@@ -10,7 +10,7 @@ import math
 from typing import Any
 
 from ..exceptions import ParameterError
-from .common import output_folder
+from .common import EXIT_STATUS_HELP, TRAJECTORIES_HELP, HelpFormatter, output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -22,13 +22,18 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "report",
         help="stability and bandwidth report (error dynamics, IDC filter, EKF, sampled loop)",
+        epilog=f"{TRAJECTORIES_HELP}\n\n{EXIT_STATUS_HELP}",
+        formatter_class=HelpFormatter,
     )
     p.add_argument("kind", choices=_KINDS, help="which report")
     p.add_argument(
         "--scenario", default="line",
         help="line, circle, tight, fault, or a scenario TOML path",
     )  # fmt: skip
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--out", required=True, metavar="DIR",
+        help="output folder, written as one set (replaced whole when complete)",
+    )  # fmt: skip
     p.add_argument(
         "--T-values",
         dest="T_values",
@@ -60,7 +65,8 @@ def _t_values(text: str) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Analyse, then write ``report.html``, ``report.md``, ``report.json`` and the PNGs."""
-    out = output_folder(args.out, files=("report.html", "report.md", "report.json"))
+    files = ("report.html", "report.md", "report.json")
+    out = output_folder(args.out, files, args.command_line)  # before anything is computed
     from ..analysis.report import build_report, write_report
     from ..sim import load
 
@@ -80,7 +86,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario, changes)
     print(f"analysing {scenario.name} ({args.kind}) ...", flush=True)
     report = build_report(args.kind, scenario, t_values, args.points, args.controller)
-    paths = write_report(report, out)
+    out.expect(report.figures)  # the figures' names, proven inside before anything is written
+    with out:  # staged, then put in place as one set
+        paths = write_report(report, out.root)
     s = report.data["summary"]
     for key, value in s.items():
         if not isinstance(value, dict):

@@ -7,7 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .common import REGISTRIES_HELP, HelpFormatter, output_folder
+from .common import (
+    EXIT_STATUS_HELP,
+    REGISTRIES_HELP,
+    HelpFormatter,
+    output_folder,
+    progress_line,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -20,7 +26,7 @@ def add_parser(sub: Any) -> None:
         description="Assemble one method from named parts (planner, controller, estimator,\n"
         "allocator), run it on the scenario's true plant and write its time series\n"
         "(<scenario>_<method>.parquet) and its record (.json).",
-        epilog=REGISTRIES_HELP,
+        epilog=f"{REGISTRIES_HELP}\n\n{EXIT_STATUS_HELP}",
         formatter_class=HelpFormatter,
     )
     p.add_argument(
@@ -34,7 +40,10 @@ def add_parser(sub: Any) -> None:
             f"--{option}",
             help=f"one of the {option}s below (default {default}, or the saved run's)",
         )
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--out", required=True, metavar="DIR",
+        help="output folder, written as one set (replaced whole when complete)",
+    )  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -45,7 +54,7 @@ def _saved_components(path: str) -> dict[str, str]:
         return {}
     try:
         rec = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError):
+    except (OSError, ValueError):  # unreadable, not UTF-8, not JSON: load() says why
         return {}
     comp = rec.get("components") if isinstance(rec, dict) else None
     return {k: str(v) for k, v in comp.items()} if isinstance(comp, dict) else {}
@@ -53,33 +62,37 @@ def _saved_components(path: str) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, then write ``<scenario>_<method>.parquet`` and ``.json`` into ``--out``."""
-    out = output_folder(args.out)  # before anything is computed
-    from ..sim import build_method, load, metrics
-    from ..sim.storage import save_run
+    out = output_folder(args.out, command=args.command_line)  # before anything is computed
+    from ..control.config import CONTROLLERS
+    from ..sim import ALLOCATORS, ESTIMATORS, PLANNERS, build_method, load, method_name, metrics
+    from ..sim.storage import run_files, save_run
 
     scenario = load(args.scenario)  # validated before anything is written
     saved = _saved_components(args.scenario)
+    parts = {
+        "planner": PLANNERS.check(args.planner or saved.get("planner", "c1")),
+        "controller": CONTROLLERS.check(args.controller or saved.get("controller", "proposed")),
+        "allocator": ALLOCATORS.check(args.allocator or saved.get("allocator", "pinv")),
+        "estimator": ESTIMATORS.check(args.estimator or saved.get("estimator", "ekf")),
+    }
+    name = method_name(parts["controller"], parts["planner"], parts["allocator"])
+    out.expect(run_files(scenario, name))  # every output name checked before the work
     method = build_method(
-        scenario,
-        args.planner or saved.get("planner", "c1"),
-        args.controller or saved.get("controller", "proposed"),
-        args.allocator or saved.get("allocator", "pinv"),
-        args.estimator or saved.get("estimator", "ekf"),
+        scenario, parts["planner"], parts["controller"], parts["allocator"], parts["estimator"]
     )
-    name = method.name
-    output_folder(out, files=(f"{scenario.name}_{name}.parquet", f"{scenario.name}_{name}.json"))
-    print(f"simulating {scenario.name}: {name} (seed {scenario.seed}) ...", flush=True)
+    progress_line(f"simulating {scenario.name}: {name} (seed {scenario.seed}) ...")
 
     def tick(frac: float) -> None:
         print(f"  {100 * frac:3.0f} %", flush=True)
 
     result = method.run(progress=tick)
-    pq, js = save_run(result, out)
+    with out:  # staged, then put in place as one set
+        pq, js = (out.final(p) for p in save_run(result, out.root))
     m = metrics(result)
     print(
         f"{name}: {result.status}{' (' + result.message + ')' if result.message else ''}; "
         f"IAE_pos {m['iae_pos']:.4f} m·s, IAE_ori {m['iae_ori']:.4f} rad·s, "
         f"energy {m['energy']:.4g} N²·s, wall {m['wall_s']:.2f} s for {m['sim_s']:.1f} s"
     )
-    print(f"wrote {pq}, {js}")
+    print(f"wrote {pq}, {js} (manifest.json)")
     return 0 if result.ok else 1

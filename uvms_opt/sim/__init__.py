@@ -17,6 +17,7 @@ from .observer import Observer, Period
 from .plant import Plant, actuation_parameters, plant_parameters
 from .result import SimulationResult
 from .scenario import PlantConfig, Scenario, SensorConfig, ideal_plant, load
+from .status import RunHealth
 
 __all__ = [
     "ALLOCATORS",
@@ -33,6 +34,7 @@ __all__ = [
     "PlantConfig",
     "ReferenceSamples",
     "ReferenceSource",
+    "RunHealth",
     "Scenario",
     "SensorConfig",
     "SimulationResult",

@@ -89,11 +89,14 @@ def compare(
 
     ``progress`` receives one line per method start and per 10 % of a run;
     ``keep`` receives every result (to save its time series or plot it).
+    Per scenario, ``status`` holds each method's status (``ok``, or
+    ``degraded: …`` / ``diverged: …`` with the message) and ``health`` the
+    counts behind it (:class:`~.status.RunHealth`).
     """
     parsed = {m: parse_method(m) for m in methods}
     out: dict[str, Any] = {"units": {k: METRIC_UNITS[k] for k in _METRICS}, "scenarios": {}}
     for sc in scenarios:
-        entry: dict[str, Any] = {"methods": {}, "status": {}}
+        entry: dict[str, Any] = {"methods": {}, "status": {}, "health": {}}
         for name, (ctrl, planner, alloc) in parsed.items():
             if progress is not None:
                 progress(f"{sc.name}: {name} ...")
@@ -106,6 +109,8 @@ def compare(
             m = metrics(res)
             entry["methods"][name] = {k: m[k] for k in _METRICS}
             entry["status"][name] = res.status if res.ok else f"{res.status}: {res.message}"
+            if res.health is not None:
+                entry["health"][name] = res.health.as_dict()
             if keep is not None:
                 keep(res)
         bounds = (sc.plant.max_thrust, sc.plant.max_torque)

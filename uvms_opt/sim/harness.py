@@ -22,6 +22,7 @@ seeded by the scenario.
 from __future__ import annotations
 
 from ..control.config import CONTROLLERS
+from ..exceptions import ParameterError
 from .components import ALLOCATORS, ESTIMATORS, PLANNERS
 from .method import Progress, build_method, method_name
 from .result import SimulationResult
@@ -55,10 +56,18 @@ def simulate(
     -------
     SimulationResult
         ``status == "diverged"`` (arrays cut there, the message says why) when
-        the state became non-finite or ran away. ``wall_time`` is the assembly
+        the state became non-finite or ran away; ``"degraded"`` (the message
+        and ``health`` count why) when it reached its end with planner steps
+        relaxed, infeasible or failed, allocations failed, or the end-effector
+        error beyond the scenario's ``ee_error_limit``. ``wall_time`` is the assembly
         and the loop, after a warm-up of the same parts in this process
         (:func:`~.method.build_method`, ``warm``): it does not include the
         numba kernels' compilation.
     """
+    if not isinstance(scenario, Scenario):  # e.g. simulate("line")
+        raise ParameterError(
+            "scenario", f"expected a Scenario, got {type(scenario).__name__} {scenario!r:.60}: "
+            f"load it first, simulate(load({scenario!r:.60}))",
+        )  # fmt: skip
     method = build_method(scenario, planner, controller, allocator, estimator)
     return method.run(progress=progress)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import interrupts
 from ..allocation.base import Allocator
 from ..control.base import Controller, Reference
 from ..control.config import CONTROLLERS, build_controller
@@ -25,6 +26,7 @@ from ..estimation.base import Estimator, StateEstimate
 from ..exceptions import ConfigError, ParameterError
 from ..model.rotations import rotation_log
 from ..model.uvms import UVMSModel
+from ..names import check_name
 from ..planning.hqp import HierarchicalPlanner
 from ..planning.planner import KinematicPlanner
 from .components import (
@@ -43,6 +45,7 @@ from .observer import Observer, Period, as_observer
 from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
 from .scenario import Scenario
+from .status import assess, ee_error_limit
 
 __all__ = ["Method", "Progress", "build_method", "method_name", "nominal_model"]
 
@@ -154,7 +157,17 @@ class Method:
         -------
         SimulationResult
             ``status == "diverged"`` (arrays cut there, the message says why)
-            when the state became non-finite or ran away.
+            when the state became non-finite or ran away; ``"degraded"``
+            (the message counts why) when it reached its end with planner
+            steps relaxed, infeasible or failed, allocations failed, or the
+            end-effector error beyond the scenario's ``ee_error_limit``
+            (:mod:`~.status`); the counts are in ``health``.
+
+        Raises
+        ------
+        KeyboardInterrupt
+            Between two periods, when SIGINT arrived under
+            :func:`uvms_opt.interrupts.install` (the command line).
         """
         if self._ran:
             raise ConfigError("method", "a Method runs once; build_method() a new one")
@@ -184,7 +197,9 @@ class Method:
         B_pinv = model.thrusters.B_pinv
         report = max(1, n // 10)
         status, message, last = "ok", "", n
+        check = interrupts.check
         for k in range(n):
+            check()  # SIGINT under the command line: stop between two periods
             t = float(source.time[k])
             xi, zeta = plant.xi, plant.zeta
             # --- record the true state and the disturbance the controller faces
@@ -257,9 +272,15 @@ class Method:
             plant.step(t, a.f_td)
             if progress is not None and (k + 1) % report == 0:
                 progress((k + 1) / n)
-        res.status, res.message = status, message
         if last < n:
             res.truncate(last)
+        res.health = assess(
+            res.planner_status, res.allocation_status, res.ee_error_position,
+            ee_error_limit(self.scenario.table),
+        )  # fmt: skip
+        if status == "ok" and res.health.degraded:
+            status, message = "degraded", res.health.message
+        res.status, res.message = status, message
         res.wall_time = self.build_time + (_time.perf_counter() - wall0)
         for w in watchers:
             w.finish(res)
@@ -330,8 +351,10 @@ def build_method(
     ------
     ParameterError
         An unknown name (field ``planner``, ``controller``, ``allocator`` or
-        ``estimator``, listing the known ones), or an estimator that does not
-        provide what the controller needs.
+        ``estimator``, listing the known ones); a method name that is not a
+        name (field ``method``, :func:`~uvms_opt.names.check_name`: a part
+        built by hand names it); or an estimator that does not provide what
+        the controller needs.
     """
     names = {
         "planner": _label(planner, "planner", PLANNERS),
@@ -339,6 +362,10 @@ def build_method(
         "allocator": _label(allocator, "allocator", ALLOCATORS),
         "estimator": _label(estimator, "estimator", ESTIMATORS),
     }
+    # a saved run is <scenario>_<method>.json: a part's name must be a name
+    name = check_name("method", method_name(names["controller"], names["planner"],
+                                            names["allocator"]))  # fmt: skip
+    ee_error_limit(scenario.table)  # checked before any work
     if warm:
         _warm_up(scenario, planner, controller, allocator, estimator, initial_state)
     t0 = _time.perf_counter()
@@ -370,7 +397,6 @@ def build_method(
         estimator if isinstance(estimator, Estimator)
         else build_estimator(estimator, model, scenario, names["controller"], needs, z0)
     )  # fmt: skip
-    name = method_name(names["controller"], names["planner"], names["allocator"])
     return Method(
         name, scenario, names, model, plant, source, samples, est, ctrl, alloc, rng, z0,
         (xi0.copy(), np.array(zeta0, dtype=float)), build_time=_time.perf_counter() - t0,

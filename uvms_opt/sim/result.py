@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..model.coordinates import actuator_names, coordinate_names, velocity_names
+from .status import RunHealth
 
 __all__ = ["SimulationResult", "allocate_result"]
 
@@ -61,15 +62,21 @@ class SimulationResult:
     compute_time
         Wall time of estimator + planner step + controller + allocator per sample [s] (N,).
     status
-        ``"ok"`` or ``"diverged"`` (then the arrays end where it diverged).
+        ``"ok"``; ``"degraded"``: the run reached its end, but a planner step
+        was relaxed, infeasible or failed, an allocation failed, or the
+        end-effector error exceeded the scenario's ``ee_error_limit``
+        (:mod:`~.status`); ``"diverged"``: the arrays end where it diverged.
     message
-        Why it diverged, or empty.
+        What degraded the run (with counts) or why it diverged; empty if ``ok``.
     wall_time
         Wall time of the assembly (planning included) and the loop [s], after a
         warm-up of the same parts in the process (:func:`~.method.build_method`):
         the numba kernels' compilation is not in it.
     config
         The resolved scenario table and the method (JSON-ready).
+    health
+        The counts behind the status (:class:`~.status.RunHealth`); None for
+        a result not recorded by the loop.
     """
 
     method: str
@@ -105,11 +112,17 @@ class SimulationResult:
     message: str = ""
     wall_time: float = 0.0
     config: dict[str, Any] = field(default_factory=dict)
+    health: RunHealth | None = None
 
     @property
     def ok(self) -> bool:
-        """True if the run reached its end."""
+        """True if the run reached its end and nothing degraded it (``status == "ok"``)."""
         return self.status == "ok"
+
+    @property
+    def completed(self) -> bool:
+        """True if the run reached its end (``ok`` or ``degraded``): its arrays are whole."""
+        return self.status in ("ok", "degraded")
 
     def truncate(self, n: int) -> None:
         """Keep the first n samples of every array (after a divergence)."""

@@ -49,6 +49,7 @@ from ..exceptions import ConfigError, ParameterError
 from ..io import check_depth, read_json
 from ..model.parameter_schema import check_payload
 from ..model.parameters import UVMSParameters, load_parameters
+from ..names import check_name
 from ..planning.config import PlannerConfig, load_scenario, merge_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
@@ -260,9 +261,7 @@ class Scenario:
         seed = d.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
             raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
-        name = d.get("name")
-        if not isinstance(name, str) or not name:
-            raise ParameterError("name", f"expected a non-empty string, got {name!r}")
+        name = check_name("name", d.get("name"))  # a file name part: not a path
         est = table(d, "estimator")
         duration = checked.get("duration")
         planner = PlannerConfig.from_scenario(d, trajectory)

@@ -1,9 +1,11 @@
 """Saving a run: the time series as Parquet, the metrics and the resolved config as JSON.
 
-Both files are written atomically (:mod:`uvms_opt.io`). The JSON holds what is
-needed to repeat the run exactly: the resolved scenario table (seed included),
-the method's components and the package versions;
-``uvms-opt simulate --scenario DIR/<method>.json`` repeats it.
+Both files are written atomically (:mod:`uvms_opt.io`), under names made of
+the scenario's and the method's names (:func:`~uvms_opt.names.check_name`),
+proven to lie inside the folder given. The JSON holds what is needed to
+repeat the run exactly: the resolved scenario table (seed included), the
+method's components and the package versions, beside the status and its
+counts; ``uvms-opt simulate --scenario DIR/<method>.json`` repeats it.
 """
 
 from __future__ import annotations
@@ -17,10 +19,21 @@ from typing import Any
 import numpy as np
 
 from ..io import atomic_write_bytes, atomic_write_json
+from ..names import check_name
+from ..outputs import inside
 from .metrics import METRIC_UNITS, metrics
 from .result import SimulationResult
+from .scenario import Scenario
+from .status import assess, ee_error_limit
 
-__all__ = ["package_versions", "parquet_bytes", "read_parquet", "run_record", "save_run"]
+__all__ = [
+    "package_versions",
+    "parquet_bytes",
+    "read_parquet",
+    "run_files",
+    "run_record",
+    "save_run",
+]
 
 _PACKAGES = ("uvms-opt", "numpy", "scipy", "numba", "qpsolvers", "control", "cvxpy", "pyarrow")
 
@@ -57,12 +70,24 @@ def read_parquet(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def run_record(result: SimulationResult) -> dict[str, Any]:
-    """The JSON record of a run: metrics with units, status, config, versions."""
+    """The JSON record of a run: metrics with units, status and its counts, config, versions.
+
+    ``health`` holds the counts behind the status (:class:`~.status.RunHealth`:
+    ``n_planner_relaxed``, ``n_planner_infeasible``, ``n_planner_failed``,
+    ``n_allocation_failed``, ``max_ee_error_position``, ``ee_error_limit``).
+    """
+    health = result.health
+    if health is None:  # a result not recorded by the loop: counted here
+        limit = ee_error_limit(result.config.get("scenario", {}))
+        health = assess(
+            result.planner_status, result.allocation_status, result.ee_error_position, limit
+        )
     return {
         "method": result.method,
         "scenario": result.scenario,
         "status": result.status,
         "message": result.message,
+        "health": health.as_dict(),
         "metrics": metrics(result),
         "units": METRIC_UNITS,
         "allocation_status": _counts(result.allocation_status),
@@ -77,13 +102,34 @@ def _counts(status: np.ndarray) -> dict[str, int]:
     return {str(n): int(c) for n, c in zip(names, counts, strict=True)}
 
 
+def run_files(scenario: str | Scenario, method: str) -> tuple[str, str]:
+    """The file names of a saved run: ``<scenario>_<method>.parquet`` and ``.json``.
+
+    Raises
+    ------
+    ParameterError
+        Field ``name`` or ``method``: not a name (:func:`~uvms_opt.names.check_name`).
+    """
+    sc = check_name("name", scenario.name if isinstance(scenario, Scenario) else scenario)
+    stem = f"{sc}_{check_name('method', method)}"
+    return f"{stem}.parquet", f"{stem}.json"
+
+
 def save_run(result: SimulationResult, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``<method>.parquet`` and ``<method>.json`` into ``out_dir``; return their paths."""
-    out = Path(out_dir)
+    """Write ``<scenario>_<method>.parquet`` and ``.json`` into ``out_dir``; return their paths.
+
+    Raises
+    ------
+    ParameterError
+        The scenario's or the method's name is not a name (nothing is written).
+    ConfigError
+        Field ``out``: a file would land outside ``out_dir``.
+    """
+    pq_name, js_name = run_files(result.scenario, result.method)
+    pq_path, js_path = inside(out_dir, pq_name), inside(out_dir, js_name)
     record = run_record(result)
     meta = {"method": result.method, "scenario": result.scenario, "status": result.status}
     data = parquet_bytes(result.columns(), meta)
-    stem = f"{result.scenario}_{result.method}"
-    pq_path = atomic_write_bytes(out / f"{stem}.parquet", data)
-    js_path = atomic_write_json(out / f"{stem}.json", record)
+    atomic_write_bytes(pq_path, data)
+    atomic_write_json(js_path, record)
     return pq_path, js_path
