@@ -6,6 +6,7 @@ and a scenario naming its own parameter file (``model = "..."``). Runs are
 3 s long (150 control periods) and use one method each.
 """
 
+import hashlib
 import json
 from importlib import resources
 from pathlib import Path as FilePath
@@ -296,7 +297,9 @@ def test_a_user_source_builds_from_the_initial_pose(files):
 # --------------------------------------------------------------------------- a model of one's own
 def test_a_scenario_names_its_parameter_file(files, tmp_path):
     sc = load(files["long_arm"])
-    assert sc.table["model"] == str(files["params"].resolve())  # recorded absolute
+    recorded = sc.table["model"]  # recorded absolute, with the file's sha256
+    assert recorded["kind"] == "file" and recorded["path"] == str(files["params"].resolve())
+    assert recorded["sha256"] == hashlib.sha256(files["params"].read_bytes()).hexdigest()
     own = UVMSModel(sc.parameters)
     p0, _ = _initial_pose(own)
     np.testing.assert_allclose(p0 - _initial_pose()[0], [0.0, 0.0, 0.1], atol=1e-12)

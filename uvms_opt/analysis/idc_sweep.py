@@ -38,7 +38,8 @@ DEFAULT_T_VALUES = (0.05, 0.1, 0.2, 0.4)
 
 
 def _with_T(scenario: Scenario, T: float) -> Scenario:
-    return Scenario.from_table(merge_tables(scenario.table, {"controller": {"T": float(T)}}))
+    table = merge_tables(scenario.table, {"controller": {"T": float(T)}})
+    return Scenario.from_table(table, parameters=scenario.parameters)  # a given model too
 
 
 @dataclass(frozen=True, eq=False)

@@ -75,11 +75,17 @@ class ControllerConfig:
         )
         f = table(c, "fuzzy", p)
         fp = f"{p}.fuzzy"
-        fuzzy = FuzzyCompensator(
-            vector(f, "rho_max", n_dof, 0.0, 10.0, fp),
-            vector(f, "scales", n_dof, 1e-9, 1e3, fp),
-            vector(f, "epsilon", n_dof, -1e3, 1e3, fp),
-        )
+        try:  # pairs: Table 2's by default (3 joints); another arm gives its own
+            fuzzy = FuzzyCompensator(
+                vector(f, "rho_max", n_dof, 0.0, 10.0, fp),
+                vector(f, "scales", n_dof, 1e-9, 1e3, fp),
+                vector(f, "epsilon", n_dof, -1e3, 1e3, fp),
+                pairs=f.get("pairs"),
+            )
+        except ParameterError as exc:
+            if exc.field != "pairs":
+                raise
+            raise ParameterError(f"{fp}.pairs", exc.message) from None
         h = table(c, "hinf", p)
         hp = f"{p}.hinf"
         r = number(h, "r", 1e-9, 1e9, hp)

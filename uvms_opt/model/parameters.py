@@ -11,6 +11,9 @@ re-exported here), degrees in the TOML fields whose name ends in ``_deg``.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
 from collections.abc import Mapping
 from importlib import resources
@@ -48,6 +51,7 @@ __all__ = [
     "UVMSParameters",
     "VehicleParameters",
     "load_parameters",
+    "parameters_digest",
     "parameters_from_dict",
 ]
 
@@ -181,3 +185,30 @@ def load_parameters(path: str | Path | None = None) -> UVMSParameters:
         source = str(path)
         text = read_text(path, source)
     return parameters_from_dict(parse_toml(text, source))
+
+
+def _canonical(value: Any) -> Any:
+    """``value`` as JSON-ready data: dataclasses by field name, arrays as lists of floats."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return [_canonical(x) for x in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [_canonical(x) for x in value]
+    if isinstance(value, bool | str) or value is None:
+        return value
+    if isinstance(value, int | float | np.integer | np.floating):
+        return float(value).hex()  # exact, and 1 and 1.0 alike
+    raise TypeError(f"no canonical form for {type(value).__name__}")
+
+
+def parameters_digest(params: UVMSParameters) -> str:
+    """The sha256 (64 hex digits) of the parameters' canonical form.
+
+    Every field of the records, numbers exact (``float.hex``): two parameter
+    sets have the same digest exactly when every value is equal, however they
+    were built (a file, :meth:`~UVMSParameters.with_changes`, …). A saved run
+    on parameters given from Python records it, to check them when repeated.
+    """
+    text = json.dumps(_canonical(params), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -21,7 +21,7 @@ from ..exceptions import ConfigError, ParameterError
 from ..io import parse_toml, read_text
 from ..schema import Choice, Deferred, Flag, Integer, Number, Spec, Table, Text, Vector
 from ..validation import choice, merge_tables, number, table, vector
-from .closed_form import PROJECTORS
+from .closed_form import PROJECTORS, paper_motion_distribution
 from .trajectories import Trajectory, TrajectorySource, as_source, trajectory_source
 
 __all__ = ["PAPER_SCENARIOS", "SCENARIOS", "PlannerConfig", "load_scenario", "merge_scenario"]
@@ -69,7 +69,8 @@ PLANNER_TABLE = Table(
         "alpha": Vector(Number(-1.0, 1.0), 4, broadcast=True),
         "lam": Number(1e-6, 1e3, unit="1/s"),
         "t_s": Number(0.0, 1e5, unit="s"),
-        "K_zeta": Vector(_GAIN, 9, broadcast=True),
+        "K_zeta": Vector(_GAIN, "n_dof", broadcast=True),
+        "motion_distribution": Vector(Vector(Number(-1e6, 1e6), "n_dof"), "n_dof"),
         "table5_reading": Choice(("aligned", "shifted")),
         "w_reading": Choice(("weight", "inverse")),
         "roll": Choice(("zero", "static")),
@@ -79,7 +80,14 @@ PLANNER_TABLE = Table(
         "hqp": Deferred(_hqp_table, "the [planner.hqp] table"),
     },
     optional=frozenset(
-        {"roll", "singular_threshold", "singular_damping", "singular_projector", "hqp"}
+        {
+            "roll",
+            "singular_threshold",
+            "singular_damping",
+            "singular_projector",
+            "hqp",
+            "motion_distribution",
+        }
     ),
     summary="[planner]",
 )
@@ -91,7 +99,9 @@ def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
     """The raw scenario table of a shipped scenario name or a TOML file path.
 
     A file with ``base = "<scenario>"`` starts from that scenario's table (a
-    shipped name or a path) and overrides it table by table.
+    shipped name or a path) and overrides it table by table. Relative paths
+    in a file (``base`` and ``model``) are taken from that file's folder,
+    whatever the working folder.
     """
     raw = _read_scenario(name_or_path)
     base = raw.pop("base", None)
@@ -99,6 +109,11 @@ def load_scenario(name_or_path: str | Path, _depth: int = 0) -> dict[str, Any]:
         return raw
     if not isinstance(base, str) or _depth >= _MAX_BASE_DEPTH:
         raise ConfigError("base", f"expected a scenario name or path (no cycles), got {base!r}")
+    if base not in SCENARIOS and not Path(base).is_file():
+        raise ConfigError(
+            "base", f"{base!r} is neither one of {list(SCENARIOS)} nor a file (a relative "
+            f"path is taken from the folder of {str(name_or_path)!r})",
+        )  # fmt: skip
     return merge_scenario(load_scenario(base, _depth + 1), raw)
 
 
@@ -128,10 +143,13 @@ def _read_scenario(name_or_path: str | Path) -> dict[str, Any]:
         raw = parse_toml(read_text(path), "scenario")
     except ConfigError as exc:  # the field stays "scenario"; the message names the file
         raise ConfigError("scenario", f"{name}: {exc.message}") from None
-    model = raw.get("model")
-    if isinstance(model, str) and model and not Path(model).is_absolute():
-        # a parameter file named relative to the scenario file; recorded absolute
-        raw["model"] = str((path.parent / model).resolve())
+    for key in ("model", "base"):
+        value = raw.get(key)
+        if key == "base" and value in SCENARIOS:
+            continue  # a shipped scenario's name
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            # a file named relative to the scenario file; recorded absolute
+            raw[key] = str((path.parent / value).resolve())
     return raw
 
 
@@ -173,6 +191,10 @@ class PlannerConfig:
         docs/model.md §8, "Through the q1 = 0 rank loss").
     singular_projector
         ``"exact"`` (default) or ``"damped"``: the closed form's null-space projector.
+    motion_distribution
+        The (6+n, 6+n) matrix printed in (40) for this arm (``planner.motion_distribution``,
+        read by ``w_reading``), or None for the paper's 9×9 one (3 joints only):
+        :meth:`motion_distribution_for`.
     """
 
     trajectory: TrajectorySource
@@ -190,25 +212,58 @@ class PlannerConfig:
     singular_threshold: float = 0.0
     singular_damping: float = 0.0
     singular_projector: str = "exact"
+    motion_distribution: np.ndarray | None = None
+
+    @property
+    def n_dof(self) -> int:
+        """The size 6+n of ζ these settings are for (K_ζ's length)."""
+        return int(self.K_zeta.shape[0])
+
+    def motion_distribution_for(self, n_dof: int) -> np.ndarray:
+        """The matrix of (40) for a model of ``n_dof`` = 6+n coordinates, (n_dof, n_dof).
+
+        ``planner.motion_distribution`` if the scenario gives it, else the
+        paper's (:func:`~.closed_form.paper_motion_distribution`), which is
+        9×9: another arm needs its own for c1, c2 and the HQP on their tasks.
+        """
+        if self.motion_distribution is not None:
+            if self.motion_distribution.shape != (n_dof, n_dof):
+                raise ParameterError(
+                    "planner.motion_distribution",
+                    f"expected {n_dof}×{n_dof} (6 + the model's {n_dof - 6} joints), "
+                    f"got {self.motion_distribution.shape}",
+                )
+            return self.motion_distribution
+        if n_dof != 9:
+            raise ParameterError(
+                "planner.motion_distribution",
+                f"missing: the paper's W of (40) is 9×9 (3 joints); the model has {n_dof - 6} "
+                f"joints, so {self.variant} needs a {n_dof}×{n_dof} matrix "
+                "(docs/model.md §11, Another arm)",
+            )
+        return paper_motion_distribution()
 
     @classmethod
     def from_scenario(
         cls,
         scenario: Mapping[str, Any],
         trajectory: Trajectory | TrajectorySource | None = None,
+        n_joints: int = 3,
         **overrides: Any,
     ) -> PlannerConfig:
         """Validated settings from a scenario table; ``overrides`` replace planner fields.
 
         ``trajectory``, if given, is the reference instead of the ``[trajectory]``
         table (:func:`~.trajectories.trajectory_source`: a table that records a
-        given object must describe this one).
+        given object must describe this one). ``n_joints`` is the model's:
+        ``K_zeta`` and ``motion_distribution`` have 6 + n entries (rows).
         """
+        n_dof = 6 + n_joints
         source = trajectory_source(table(scenario, "trajectory"), trajectory)
         plan = table(scenario, "planner")
         plan = {**plan, **{k: v for k, v in overrides.items() if v is not None}}
         p = "planner"
-        PLANNER_TABLE.check(plan, p)
+        PLANNER_TABLE.check(plan, p, {"n_dof": n_dof, "n_joints": n_joints})
         alpha = vector(plan, "alpha", 4, -1.0, 1.0, p)
         reading = choice(plan, "table5_reading", ("aligned", "shifted"), p)
         if reading == "shifted":
@@ -224,11 +279,12 @@ class PlannerConfig:
             alpha=alpha,
             lam=number(plan, "lam", 1e-6, 1e3, p),
             t_s=number(plan, "t_s", 0.0, 1e5, p),
-            K_zeta=vector(plan, "K_zeta", 9, 0.0, 1e3, p),
+            K_zeta=vector(plan, "K_zeta", n_dof, 0.0, 1e3, p),
             table5_reading=reading,
             w_reading=choice(plan, "w_reading", ("weight", "inverse"), p),
             roll=choice({"roll": plan.get("roll", "zero")}, "roll", ("zero", "static"), p),
             **_singular_settings(plan, p),
+            motion_distribution=_matrix(plan, "motion_distribution", n_dof, p),
         )
 
     def with_trajectory(self, trajectory: Trajectory | TrajectorySource) -> PlannerConfig:
@@ -242,8 +298,22 @@ class PlannerConfig:
     def to_record(self) -> dict[str, Any]:
         """The settings as JSON-ready values (the trajectory as its recorded table)."""
         return {
-            k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()
+            k: (v.tolist() if isinstance(v, np.ndarray) else v)
+            for k, v in self.__dict__.items()
+            if not (k == "motion_distribution" and v is None)  # the paper's: not recorded
         } | {"trajectory": self.trajectory.record()}
+
+
+def _matrix(plan: Mapping[str, Any], key: str, n: int, p: str) -> np.ndarray | None:
+    """``plan[key]`` as a read-only (n, n) array of finite numbers, or None if absent."""
+    if key not in plan:
+        return None
+    rows = plan[key]
+    if not isinstance(rows, list) or len(rows) != n:
+        raise ParameterError(f"{p}.{key}", f"expected {n} rows of {n} numbers, got {rows!r}")
+    out = np.array([vector({key: r}, key, n, -1e6, 1e6, p) for r in rows])
+    out.setflags(write=False)
+    return out
 
 
 def _singular_settings(plan: Mapping[str, Any], p: str) -> dict[str, Any]:

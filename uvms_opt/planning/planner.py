@@ -16,9 +16,10 @@ import numpy as np
 from numba import njit
 
 from ..exceptions import ParameterError
+from ..model.coordinates import coordinate_names, velocity_names
 from ..model.kinematics import state_transform_inverse
 from ..model.uvms import UVMSModel
-from .closed_form import ClosedFormResolver, Variant, paper_motion_distribution
+from .closed_form import ClosedFormResolver, Variant
 from .config import PlannerConfig
 from .roll import StaticRoll
 from .schedules import AlphaSchedule
@@ -41,10 +42,12 @@ __all__ = [
     "integrate_configuration",
 ]
 
-COORDINATES = ("x", "y", "z", "phi", "theta", "psi", "q1", "q2", "q3")
-"""Names of the generalized coordinates ξ, in order."""
-VELOCITIES = ("u", "v", "w", "p", "q", "r", "q1_dot", "q2_dot", "q3_dot")
-"""Names of the velocity coordinates ζ, in order."""
+COORDINATES = coordinate_names(3)
+"""Names of the generalized coordinates ξ of the paper's 3-joint arm, in order
+(:func:`~uvms_opt.model.coordinates.coordinate_names` for n joints)."""
+VELOCITIES = velocity_names(3)
+"""Names of the velocity coordinates ζ of the paper's 3-joint arm, in order
+(:func:`~uvms_opt.model.coordinates.velocity_names` for n joints)."""
 
 _MAX_SPEED = 50.0  # ||ζ_d|| beyond which a plan is declared diverged
 _MAX_PITCH = np.radians(80.0)  # J_ξ is singular at ±90°
@@ -131,12 +134,14 @@ class Plan:
     def columns(self) -> dict[str, np.ndarray]:
         """The plan as named columns (time, every ξ_d, ζ_d, ζ̇_d coordinate, errors)."""
         cols: dict[str, np.ndarray] = {"t": self.time}
+        n_joints = self.xi.shape[1] - 6
+        coordinates, velocities = coordinate_names(n_joints), velocity_names(n_joints)
         for prefix, names, arr in (
-            ("xi_d", COORDINATES, self.xi),
-            ("zeta_d", VELOCITIES, self.zeta),
-            ("zeta_dot_d", VELOCITIES, self.zeta_dot),
+            ("xi_d", coordinates, self.xi),
+            ("zeta_d", velocities, self.zeta),
+            ("zeta_dot_d", velocities, self.zeta_dot),
         ):
-            for i, name in enumerate(names[: arr.shape[1]]):
+            for i, name in enumerate(names):
                 cols[f"{prefix}.{name}"] = arr[:, i]
         for i, axis in enumerate("xyz"):
             cols[f"p_E.{axis}"] = self.ee_position[:, i]
@@ -337,7 +342,19 @@ def build_tasks(
     primary = EndEffectorTask(trajectory, config.K_f)
     variant = Variant(config.variant)
     secondary = self_motion = None
+    if config.n_dof != model.n_dof:
+        raise ParameterError(
+            "planner.K_zeta",
+            f"has {config.n_dof} entries; the model has {model.n_dof} (6 + its "
+            f"{model.n_joints} joints): load the scenario on this model",
+        )
     if variant is not Variant.PINV:
+        if model.n_joints < 2:
+            raise ParameterError(
+                "planner.variant",
+                f"{variant.value}'s coordination task (39) acts on [phi, theta, psi, q1, q2]; "
+                f"the model has {model.n_joints} joint(s): use pinv",
+            )
         eta_s0 = np.concatenate([xi[3:6], xi[6:8]])
         secondary = CoordinationTask(
             trajectory, coordination_matrix(*config.alpha), eta_s0, config.K_s
@@ -351,10 +368,20 @@ def build_tasks(
 def build_planner(
     model: UVMSModel, config: PlannerConfig, xi0: np.ndarray | None = None
 ) -> ClosedLoopPlanner:
-    """The planner of ``config`` on ``model``, with the reference starting at the pose of ξ0."""
+    """The planner of ``config`` on ``model``, with the reference starting at the pose of ξ0.
+
+    The matrix of (40) is :meth:`~.config.PlannerConfig.motion_distribution_for`
+    the model's size (pinv, which does not use it: the identity if the
+    scenario gives none for another arm).
+    """
     tasks = build_tasks(model, config, xi0)
+    n = model.n_dof
+    if config.variant == Variant.PINV and config.motion_distribution is None and n != 9:
+        w = np.eye(n)
+    else:
+        w = config.motion_distribution_for(n)
     resolver = ClosedFormResolver(
-        Variant(config.variant), model.thrusters.actuated, paper_motion_distribution(),
+        Variant(config.variant), model.thrusters.actuated, w,
         config.w_reading, config.singular_threshold, config.singular_damping,
         config.singular_projector,
     )  # fmt: skip

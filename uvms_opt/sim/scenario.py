@@ -28,12 +28,14 @@ it exactly. Tables:
     Optional: the path of a parameter file (the layout of
     ``uvms_opt/data/paper_uvms.toml``) for the nominal UVMS and the plant built
     from it; a relative path is taken from the scenario file's folder. Without
-    it, the paper's system.
+    it, the paper's system. The sizes of the scenario's vectors follow it
+    (6 + n entries for n joints; docs/model.md §11, "Another arm").
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -48,15 +50,17 @@ from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
 from ..io import check_depth, read_json
 from ..model.parameter_schema import check_payload
-from ..model.parameters import UVMSParameters, load_parameters
+from ..model.parameters import UVMSParameters, load_parameters, parameters_digest
+from ..model.uvms import UVMSModel
 from ..names import check_name
 from ..planning.config import PlannerConfig, load_scenario, merge_scenario
 from ..planning.hqp import HQPSettings, settings_from_table
+from ..planning.limits.velocity import default_v_max
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
 from ..validation import merge_tables, table
 from .scenario_schema import PLANT_TABLE, RUN_RECORD, SCENARIO_FILE, SENSORS_TABLE
 
-__all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load"]
+__all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load", "model_record"]
 
 _IDEAL: dict[str, dict[str, Any]] = {
     "plant": {
@@ -247,27 +251,38 @@ class Scenario:
     def from_table(
         cls,
         d: Mapping[str, Any],
-        n_joints: int = 3,
+        n_joints: int | None = None,
         trajectory: Trajectory | TrajectorySource | None = None,
+        parameters: UVMSParameters | UVMSModel | None = None,
     ) -> Scenario:
         """Validate a whole scenario table.
 
-        ``trajectory``, if given, is the reference instead of the ``[trajectory]``
-        table, which then records it (as :meth:`with_trajectory`).
+        The UVMS is ``parameters`` if given (as :meth:`with_parameters`), else
+        the file the ``model`` key names, else the paper's system; its joint
+        count n sizes every per-coordinate vector (6 + n entries).
+        ``n_joints``, if given, must be that count. ``trajectory``, if given,
+        is the reference instead of the ``[trajectory]`` table, which then
+        records it (as :meth:`with_trajectory`).
         """
-        n_dof = 6 + n_joints
         check_depth(d, "scenario")
-        checked = SCENARIO_FILE.check(d, "", {"n_dof": n_dof, "n_joints": n_joints})
+        if not isinstance(d, Mapping):
+            raise ParameterError("scenario", f"expected a table, got {type(d).__name__}")
+        parameters, record = _parameters(d, parameters)
+        n = parameters.manipulator.n_joints
+        if n_joints is not None and n_joints != n:
+            raise ParameterError("n_joints", f"the scenario's model has {n} joints, got {n_joints}")
+        d = {k: v for k, v in d.items() if k != "model"} | record
+        n_dof = 6 + n
+        checked = _check_sized(d, n)
         seed = d.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
             raise ParameterError("seed", f"expected an integer in [0, 2^63), got {seed!r}")
         name = check_name("name", d.get("name"))  # a file name part: not a path
         est = table(d, "estimator")
         duration = checked.get("duration")
-        planner = PlannerConfig.from_scenario(d, trajectory)
+        planner = _sized(lambda: PlannerConfig.from_scenario(d, trajectory, n_joints=n), n)
         if trajectory is not None:  # the record describes the object given
             d = {**d, "trajectory": planner.trajectory.record()}
-        parameters = _parameters(d)
         plant = checked["plant"]
         check_payload(
             plant["payload_mass"], plant["payload_net_weight"], parameters.environment.gravity,
@@ -278,31 +293,35 @@ class Scenario:
             seed=seed,
             duration=duration,
             planner=planner,
-            controller=ControllerConfig.from_scenario(d, n_dof),
+            controller=_sized(lambda: ControllerConfig.from_scenario(d, n_dof), n),
             estimator=EkfConfig.from_table(est, n_dof),
             plant=PlantConfig.from_table(table(d, "plant")),
-            sensors=SensorConfig.from_table(table(d, "sensors"), n_joints),
+            sensors=SensorConfig.from_table(table(d, "sensors"), n),
             table=d,
             estimators={
                 name: EkfConfig.from_table({**est, **table(est, name, "estimator")}, n_dof)
                 for name in CONTROLLERS
                 if name in est
             },
-            hqp=settings_from_table(_optional_table(table(d, "planner"), "hqp", "planner")),
+            hqp=_hqp_settings(d, n),
             parameters=parameters,
         )
 
-    def with_parameters(self, parameters: UVMSParameters) -> Scenario:
+    def with_parameters(self, parameters: UVMSParameters | UVMSModel) -> Scenario:
         """The same scenario on another UVMS (how the Python API brings a model).
 
-        The saved record keeps the scenario's table only: a run on parameters
-        that no file holds is repeated by passing them again.
+        ``parameters`` is :class:`~uvms_opt.model.parameters.UVMSParameters`
+        or a :class:`~uvms_opt.model.uvms.UVMSModel` (its ``params``; the
+        simulation builds its own model of them, with the default options).
+        The scenario is validated again on it (vectors of 6 + n entries for
+        its n joints). The saved record holds the parameters' digest
+        (``model = {kind = "given", sha256 = …}``), not the parameters:
+        the run is repeated with ``load(record, parameters=p)``, which checks
+        them against the digest; without them, loading the record is an error
+        that says so.
         """
-        if not isinstance(parameters, UVMSParameters):
-            raise ParameterError(
-                "parameters", f"expected UVMSParameters, got {type(parameters).__name__}"
-            )
-        return replace(self, parameters=parameters)
+        given = self.planner.trajectory if _is_given(self.table) else None
+        return Scenario.from_table(self.table, trajectory=given, parameters=parameters)
 
     def with_trajectory(self, trajectory: Trajectory | TrajectorySource) -> Scenario:
         """The same scenario on another end-effector reference (the Python API's way).
@@ -326,22 +345,161 @@ class Scenario:
         )
 
 
-def _parameters(d: Mapping[str, Any]) -> UVMSParameters:
-    """The parameters the ``model`` key names (the paper's system without it)."""
-    if "model" not in d:
-        return load_parameters()
-    path = d["model"]
-    if not isinstance(path, str) or not path:
-        raise ParameterError("model", f"expected the path of a parameter file, got {path!r}")
-    if not Path(path).is_file():
-        raise ParameterError("model", f"{path!r} is not a file")
-    return load_parameters(path)
+def _is_given(d: Mapping[str, Any]) -> bool:
+    traj = d.get("trajectory")
+    return isinstance(traj, Mapping) and traj.get("kind") == "given"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def model_record(parameters: UVMSParameters, path: str | Path | None = None) -> dict[str, Any]:
+    """What a scenario table records of its UVMS (``{}`` for the paper's system).
+
+    With ``path`` (the file the parameters were read from):
+    ``{"model": {"kind": "file", "path": <absolute>, "sha256": <of its bytes>, "n_joints": n}}``;
+    without: ``{"model": {"kind": "given", "sha256": <parameters_digest>, "n_joints": n}}``,
+    or nothing when the parameters are the paper's exactly (``n_joints`` sizes the
+    record's check before the model is read).
+    """
+    n = parameters.manipulator.n_joints
+    if path is not None:
+        p = Path(path).resolve()
+        return {"model": {"kind": "file", "path": str(p), "sha256": _sha256(p), "n_joints": n}}
+    digest = parameters_digest(parameters)
+    if digest == _paper_digest():
+        return {}
+    return {"model": {"kind": "given", "sha256": digest, "n_joints": n}}
+
+
+_PAPER_DIGEST: list[str] = []
+
+
+def _paper_digest() -> str:
+    if not _PAPER_DIGEST:
+        _PAPER_DIGEST.append(parameters_digest(load_parameters()))
+    return _PAPER_DIGEST[0]
+
+
+def _parameters(
+    d: Mapping[str, Any], given: UVMSParameters | UVMSModel | None
+) -> tuple[UVMSParameters, dict[str, Any]]:
+    """The UVMS of a scenario table and what its table records of it (:func:`model_record`).
+
+    ``given`` (parameters from Python) wins over the ``model`` key; a record of
+    given parameters needs them again, and they must be the ones recorded.
+    """
+    entry = d.get("model")
+    recorded = entry if isinstance(entry, Mapping) else None
+    if given is not None:
+        params = given.params if isinstance(given, UVMSModel) else given
+        if not isinstance(params, UVMSParameters):
+            raise ParameterError(
+                "parameters",
+                f"expected UVMSParameters or a UVMSModel, got {type(given).__name__}",
+            )
+        if recorded is not None and recorded.get("kind") == "given":
+            digest = parameters_digest(params)
+            if digest != recorded.get("sha256"):
+                raise ParameterError(
+                    "model", f"the parameters given are not the ones recorded (sha256 "
+                    f"{digest[:12]}…, recorded {str(recorded.get('sha256'))[:12]}…)",
+                )  # fmt: skip
+        return params, model_record(params)
+    if entry is None:
+        return load_parameters(), {}
+    if isinstance(entry, str):
+        if not entry:
+            raise ParameterError("model", "expected the path of a parameter file, got ''")
+        if not Path(entry).is_file():
+            raise ParameterError("model", f"{entry!r} is not a file")
+        params = load_parameters(entry)
+        return params, model_record(params, entry)
+    if recorded is None:
+        raise ParameterError(
+            "model", f"expected the path of a parameter file or a model record, got {entry!r}"
+        )
+    kind = recorded.get("kind")
+    if kind == "given":
+        raise ParameterError(
+            "model",
+            "'given': this run's UVMS was passed from Python (parameters sha256 "
+            f"{str(recorded.get('sha256'))[:12]}…); the record holds their digest only: "
+            "repeat it with load(record, parameters=<the UVMSParameters>)",
+        )
+    if kind != "file" or not isinstance(recorded.get("path"), str):
+        raise ParameterError(
+            "model", f'expected {{kind = "file", path, sha256}} or {{kind = "given", sha256}}, '
+            f"got {dict(recorded)!r}",
+        )  # fmt: skip
+    path = Path(recorded["path"])
+    if not path.is_file():
+        raise ParameterError("model", f"{str(path)!r} (recorded) is not a file")
+    sha = _sha256(path)
+    if "sha256" in recorded and sha != recorded["sha256"]:
+        raise ParameterError(
+            "model", f"{path} changed since the run was recorded (sha256 {sha[:12]}…, "
+            f"recorded {str(recorded['sha256'])[:12]}…): restore it, or pass its "
+            "parameters: load(record, parameters=p)",
+        )  # fmt: skip
+    params = load_parameters(path)
+    return params, model_record(params, path)
+
+
+def _recorded_joints(scenario: Mapping[str, Any]) -> int:
+    """The joint count a record's ``model`` states (3, the paper's, without one)."""
+    entry = scenario.get("model")
+    n = entry.get("n_joints", 3) if isinstance(entry, Mapping) else 3
+    return n if isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 64 else 3
+
+
+_SIZED_HINT = "the vectors of a scenario have 6 + n entries for the model's n joints"
+
+
+def _with_size_hint(exc: ParameterError, n_joints: int) -> ParameterError:
+    """``exc`` with a note on the model's size if it is a wrong vector length."""
+    if f"{6 + n_joints} entries" in exc.message or f"{6 + n_joints} numbers" in exc.message:
+        note = f"{_SIZED_HINT} (here {n_joints}; docs/model.md §11, Another arm)"
+        return ParameterError(exc.field, f"{exc.message}; {note}")
+    return exc
+
+
+def _check_sized(d: Mapping[str, Any], n_joints: int) -> dict[str, Any]:
+    """:data:`SCENARIO_FILE` checked with the sizes of a model of ``n_joints`` joints."""
+    ctx = {"n_dof": 6 + n_joints, "n_joints": n_joints}
+    try:
+        return SCENARIO_FILE.check(d, "", ctx)
+    except ParameterError as exc:
+        if n_joints == 3:
+            raise
+        raise _with_size_hint(exc, n_joints) from None
+
+
+def _sized(build: Any, n_joints: int) -> Any:
+    """``build()``, a wrong vector length's error noting the model's size."""
+    try:
+        return build()
+    except ParameterError as exc:
+        if n_joints == 3:
+            raise
+        raise _with_size_hint(exc, n_joints) from None
+
+
+def _hqp_settings(d: Mapping[str, Any], n_joints: int) -> HQPSettings:
+    """``[planner.hqp]``; without ``v_max``, the shipped bounds sized for ``n_joints``."""
+    raw = _optional_table(table(d, "planner"), "hqp", "planner")
+    settings = settings_from_table(raw)
+    if "v_max" not in raw and settings.v_max.shape[0] != 6 + n_joints:
+        settings = settings.replace(v_max=default_v_max(n_joints))
+    return settings
 
 
 def load(
     name_or_path: str | Path,
     changes: Mapping[str, Any] | None = None,
     trajectory: Trajectory | TrajectorySource | None = None,
+    parameters: UVMSParameters | UVMSModel | None = None,
 ) -> Scenario:
     """A shipped scenario, a TOML file, or a saved run's ``config.json``, with ``changes``.
 
@@ -351,6 +509,11 @@ def load(
     ``trajectory`` replaces the
     ``[trajectory]`` table by an object (:meth:`Scenario.with_trajectory`); a
     saved run on an object needs it again, and it must be the one recorded.
+    ``parameters`` is the UVMS instead of the file's ``model``
+    (:meth:`Scenario.with_parameters`); a saved run on parameters given from
+    Python needs them again, and they must be the ones recorded (their
+    digest). A saved run on a parameter file re-reads the file, and refuses
+    it if it changed since (its sha256).
     """
     path = Path(str(name_or_path))
     if path.suffix == ".json" and path.is_file():
@@ -361,9 +524,12 @@ def load(
         if not isinstance(raw, dict):
             raise ConfigError("scenario", f"{path}: expected a JSON object (scenario or record)")
         if isinstance(raw.get("scenario"), Mapping):  # a saved run's record
-            raw = dict(RUN_RECORD.check(raw, "")["scenario"])
+            n = _recorded_joints(raw["scenario"])
+            raw = dict(RUN_RECORD.check(raw, "", {"n_dof": 6 + n, "n_joints": n})["scenario"])
     else:
         raw = load_scenario(name_or_path)
     if changes:
         check_depth(changes, "changes")
-    return Scenario.from_table(merge_scenario(raw, changes or {}), trajectory=trajectory)
+    return Scenario.from_table(
+        merge_scenario(raw, changes or {}), trajectory=trajectory, parameters=parameters
+    )

@@ -134,7 +134,15 @@ _CONTROLLER_TABLE = Table(
         "ee_scaling": Text(64),
         "ee_law": Text(64),
         "T": _FINITE,
-        "fuzzy": Table({"rho_max": _GAINS, "scales": _GAINS, "epsilon": _GAINS}),
+        "fuzzy": Table(
+            {
+                "rho_max": _GAINS,
+                "scales": _GAINS,
+                "epsilon": _GAINS,
+                "pairs": Vector(Vector(Integer(0, 63), 2), None, max_size=64),
+            },
+            optional=frozenset({"pairs"}),
+        ),
         "hinf": Table({"q_e": _FINITE, "q_edot": _FINITE, "r": _FINITE, "gamma": _FINITE}),
     },
     summary="[controller]",
@@ -178,12 +186,27 @@ def _duration(d: dict[str, Any], path: str, ctx: Context) -> None:
         )
 
 
+_MODEL_RECORD = Table(
+    {
+        "kind": Choice(("file", "given")),
+        "path": Text(4096),
+        "sha256": Text(64),
+        "n_joints": Integer(0, 64),
+    },
+    optional=frozenset({"path", "n_joints"}),
+    summary="a model record",
+)
+"""What a scenario records of its ``model`` (:func:`~.scenario.model_record`): a parameter
+file's absolute ``path`` and the ``sha256`` of its bytes (``kind = "file"``), or the
+digest of parameters given from Python (``kind = "given"``,
+:func:`~uvms_opt.model.parameters.parameters_digest`)."""
+
 SCENARIO_FILE = Table(
     {
         "name": Opaque("the scenario's name check (sim/scenario.py)"),
         "seed": Integer(0, 2**63 - 1),
         "duration": Number(0.0, MAX_DURATION, low_open=True, unit="s"),
-        "model": Text(4096),
+        "model": AnyOf((Text(4096), _MODEL_RECORD)),
         "trajectory": Opaque("planning.trajectories.trajectory_source, per kind"),
         "planner": PLANNER_TABLE,
         "controller": _CONTROLLER_TABLE,

@@ -18,10 +18,12 @@ from typing import Any
 import numpy as np
 
 from ...exceptions import DimensionError, ParameterError
+from ...model.coordinates import velocity_names
 from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
 from ..limits import ActuatorLimit, JointLimit, Limit, PitchLimit, VelocityLimit
-from ..planner import VELOCITIES, KinematicPlanner, Plan, build_tasks
+from ..limits.velocity import default_v_max
+from ..planner import KinematicPlanner, Plan, build_tasks
 from ..roll import StaticRoll
 from ..tasks import (
     ClosedFormCoordinationTask,
@@ -229,8 +231,8 @@ class HierarchicalPlanner(KinematicPlanner):
         self._scaling = actuator_scaling(model)
         self._zero = np.zeros(model.n_dof)
         self._zero.setflags(write=False)
-        self._box_labels = tuple(VELOCITIES[i] if i < len(VELOCITIES) else f"zeta{i}"
-                                 for i in self.index)  # fmt: skip
+        labels = velocity_names(model.n_joints)
+        self._box_labels = tuple(labels[i] for i in self.index)
         self._log: _Log | None = None
         self._helpers: tuple[EffortGradientTask, HoldingTask] | None = None
 
@@ -473,9 +475,9 @@ def build_hqp_planner(
     (metric I), ``c2`` with the coordination task, ``c1`` also with the
     self-motion damping; ``settings`` the rest of the stack
     (:func:`shipped_stack`). ``metric`` defaults to :func:`~.settings.hqp_metric`
-    of ``config``.
+    of ``config``; the default settings' ``v_max`` is sized for the model.
     """
-    s = settings if settings is not None else HQPSettings()
+    s = settings if settings is not None else HQPSettings(v_max=default_v_max(model.n_joints))
     size = model.n_dof
     if s.v_max.shape != (size,):
         raise DimensionError("hqp.v_max", (size,), s.v_max.shape)

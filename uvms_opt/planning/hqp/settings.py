@@ -17,7 +17,7 @@ import numpy as np
 
 from ...exceptions import ParameterError
 from ...qp import DEFAULT_BACKEND, check_backend
-from ..closed_form import RCOND, WReading, paper_motion_distribution
+from ..closed_form import RCOND, WReading
 from ..config import PlannerConfig
 from ..limits.velocity import DEFAULT_V_MAX
 from ..tasks.regularization import default_metric
@@ -305,7 +305,9 @@ def settings_from_table(d: Mapping[str, Any]) -> HQPSettings:
     except (TypeError, ValueError) as exc:
         if isinstance(exc, ParameterError):  # named as the scenario file names it
             if exc.field.startswith("hqp."):
-                raise ParameterError(f"planner.{exc.field}", exc.message) from None
+                raise type(exc)(f"planner.{exc.field}", exc.message) from None
+            if exc.field in names:  # e.g. the backend's own check: "backend"
+                raise type(exc)(f"planner.hqp.{exc.field}", exc.message) from None
             raise
         raise ParameterError("planner.hqp", str(exc)) from None
 
@@ -321,11 +323,13 @@ def closed_form_equivalent(**changes: Any) -> HQPSettings:
 
 
 def hqp_metric(config: PlannerConfig | None = None) -> np.ndarray:
-    """The SPD metric Q (9, 9) of the regularization for ``config``.
+    """The SPD metric Q (6+n, 6+n) of the regularization for ``config``.
 
     The identity for ``pinv`` (6); else the diagonal of the motion-distribution
     matrix W as read by ``config.w_reading`` (the printed (40) is not symmetric
-    and its symmetric part is indefinite, so it is no metric). Without a
+    and its symmetric part is indefinite, so it is no metric): the paper's 9×9
+    one, or ``planner.motion_distribution`` for another arm
+    (:meth:`~..config.PlannerConfig.motion_distribution_for`). Without a
     config: the diagonal of W (the reading ``"weight"``), the metric of the
     shipped c1 and c2 stacks, and the default of
     :class:`~uvms_opt.planning.tasks.RegularizationTask` and
@@ -335,8 +339,8 @@ def hqp_metric(config: PlannerConfig | None = None) -> np.ndarray:
     if config is None:
         return default_metric()
     if config.variant == "pinv":
-        return np.eye(9)
-    w = paper_motion_distribution()
+        return np.eye(config.n_dof)
+    w = config.motion_distribution_for(config.n_dof)
     if WReading(config.w_reading) is WReading.INVERSE:
         w = np.linalg.inv(w)
     return np.diag(np.diag(w))

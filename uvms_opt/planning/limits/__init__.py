@@ -9,7 +9,7 @@ from .depth import DepthLimit
 from .joint import JointLimit
 from .limit import Constraint, Limit
 from .pitch import PitchLimit
-from .velocity import DEFAULT_V_MAX, VelocityLimit
+from .velocity import DEFAULT_V_MAX, VelocityLimit, default_v_max
 
 __all__ = [
     "DEFAULT_V_MAX",
@@ -20,4 +20,5 @@ __all__ = [
     "Limit",
     "PitchLimit",
     "VelocityLimit",
+    "default_v_max",
 ]

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...exceptions import DimensionError
+from ...exceptions import ParameterError
 from ...validation import gain_vector
 from ..schedules import AlphaSchedule
 from .task import Objective, QPTask
@@ -39,7 +39,9 @@ class SelfMotionTask(QPTask):
     def __init__(self, K_zeta: object, schedule: AlphaSchedule) -> None:
         k = np.asarray(K_zeta, dtype=float)
         if k.ndim != 1:
-            raise DimensionError("K_zeta", (9,), k.shape)
+            raise ParameterError(
+                "K_zeta", f"expected one gain per velocity (6+n,), got shape {k.shape}"
+            )
         self.K_zeta = gain_vector(k, k.shape[0], "K_zeta")
         self.schedule = schedule
 
