@@ -742,6 +742,13 @@ class _NoCurvature(VerticalCircle):
         return (*super().components(s)[:6], 0.0, 0.0, 0.0)
 
 
+class _SwappedTangent(VerticalCircle):  # a unit tangent, but not dp/ds
+    def components(self, s):
+        c = list(super().components(s))
+        c[3], c[5] = c[5], c[3]
+        return tuple(c)
+
+
 class _Disagrees(VerticalCircle):
     def evaluate_many(self, s):
         out = super().evaluate_many(s)
@@ -756,9 +763,10 @@ class _NotFinite(VerticalCircle):
 @pytest.mark.parametrize(
     "cls,words",
     [
-        (_AngleCircle, "p' differs from dp/ds"),
+        (_AngleCircle, "p' is not dp/ds"),
+        (_SwappedTangent, "the tangent is not the derivative of the point"),
         (_LongTangent, "|p'| = 1.01"),
-        (_NoCurvature, "p'' differs from dp'/ds"),
+        (_NoCurvature, "p'' is not dp'/ds"),
         (_Disagrees, "evaluate_many differs from components"),
         (_NotFinite, "nine finite floats"),
     ],

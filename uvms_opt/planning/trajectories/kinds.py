@@ -19,6 +19,7 @@ from ...exceptions import ParameterError
 from ...validation import number, vector
 from . import _validate as _v
 from .paper import CIRCLE_DIAMETER, CIRCLE_PHASES, LINE_DIRECTION, LINE_LENGTH, LINE_PHASES
+from .path import Path
 from .paths import CirclePath, HelixPath, LinePath
 from .polyline import PolylinePath
 from .profiles import HalfSineProfile
@@ -32,6 +33,10 @@ _OFFSET = 1e3  # largest |offset| or direction component [m]
 Builder = Callable[[Mapping[str, Any], np.ndarray, np.ndarray], Trajectory]
 """``build(table, p0, R0) -> Trajectory``: p0 (3,) [m] and R0 (3, 3) the end-effector's
 initial pose in NED; the table is the scenario's ``[trajectory]`` (keys already checked)."""
+
+PathBuilder = Callable[[Mapping[str, Any], np.ndarray, np.ndarray], Path]
+"""``path(table, p0, R0) -> Path``: the path only, starting at p0; the registry reads the
+common keys (:data:`COMMON_KEYS`: the profile and the orientation) around it."""
 
 COMMON_KEYS: dict[str, str] = {
     "kind": "the path: one of the registered kinds",
@@ -59,20 +64,66 @@ class TrajectoryKind:
     keys
         Its own keys (beyond :data:`COMMON_KEYS`) → description with units and range.
     build
-        ``build(table, p0, R0) -> Trajectory`` (:data:`Builder`); it validates
-        the values and raises :class:`~uvms_opt.exceptions.ParameterError`
-        naming ``trajectory.<key>``.
+        ``build(table, p0, R0) -> Trajectory`` (:data:`Builder`): the whole
+        reference. It must handle the common keys itself (``accel_time``,
+        ``cruise_time``, ``decel_time``, ``cruise_speed`` or ``length``,
+        ``orientation``); :meth:`make` refuses a reference that ignores a given
+        ``orientation`` or ``length``. None if ``path`` is given.
+    path
+        ``path(table, p0, R0) -> Path`` (:data:`PathBuilder`): the path only;
+        :meth:`make` then reads the common keys (the half-sine profile, its
+        length by default the path's, and the orientation) as the library's
+        kinds do. Give ``build`` or ``path``, not both.
+
+    A builder validates its own keys and raises
+    :class:`~uvms_opt.exceptions.ParameterError` naming ``trajectory.<key>``;
+    a ``ValueError``, ``TypeError`` or ``KeyError`` it raises instead is turned
+    into one (:meth:`make`).
     """
 
     name: str
     summary: str
     keys: Mapping[str, str]
-    build: Builder
+    build: Builder | None = None
+    path: PathBuilder | None = None
+
+    def __post_init__(self) -> None:
+        if (self.build is None) == (self.path is None):
+            raise ParameterError(
+                "kind", f"{self.name!r}: give build (the reference) or path (the path), not both"
+            )
 
     @property
     def accepted(self) -> tuple[str, ...]:
         """Every key this kind accepts, sorted."""
         return tuple(sorted({*COMMON_KEYS, *self.keys}))
+
+    def make(self, table: Mapping[str, Any], p0: np.ndarray, R0: np.ndarray) -> Trajectory:
+        """The reference of ``table`` from the initial pose (p0 (3,) [m], R0 (3, 3)).
+
+        Raises
+        ------
+        ParameterError
+            Naming ``trajectory.<key>`` where the failure names a key or its
+            value, else ``trajectory``.
+        """
+        try:
+            if self.path is not None:
+                return _from_path(self.path(table, p0, R0), table, R0)
+            assert self.build is not None
+            out = self.build(table, p0, R0)
+        except ParameterError:
+            raise
+        except KeyError as exc:
+            key = exc.args[0] if exc.args else "?"
+            raise ParameterError(
+                f"{_P}.{key}", f"missing: kind {self.name!r} needs it ({self.keys.get(key, '')})"
+            ) from None
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(
+                _blamed(table, str(exc)), f"kind {self.name!r}: {type(exc).__name__}: {exc}"
+            ) from None
+        return _checked(self.name, out, table, R0)
 
 
 # --------------------------------------------------------------------------- readers
@@ -154,9 +205,11 @@ def _orientation(d: Mapping[str, Any], R0: np.ndarray) -> np.ndarray:
 
 def _waypoints(d: Mapping[str, Any]) -> np.ndarray:
     value = d.get("waypoints")
-    if not isinstance(value, list) or not value:
+    if not isinstance(value, list) or not value or not all(isinstance(w, list) for w in value):
         raise ParameterError(
-            f"{_P}.waypoints", f"expected a list of [dx, dy, dz] offsets [m], got {value!r}"
+            f"{_P}.waypoints",
+            f"expected a list of [dx, dy, dz] points (offsets [m]), e.g. [[0.3, 0, 0]], "
+            f"got {value!r}",
         )
     pts = np.array([vector({"waypoints": w}, "waypoints", 3, -_OFFSET, _OFFSET, _P) for w in value])
     if np.all(pts[0] == 0.0):  # the start itself, written out
@@ -164,6 +217,45 @@ def _waypoints(d: Mapping[str, Any]) -> np.ndarray:
     if pts.shape[0] == 0:
         raise ParameterError(f"{_P}.waypoints", "needs at least one point besides the start")
     return np.vstack([np.zeros(3), pts])
+
+
+def _blamed(table: Mapping[str, Any], message: str) -> str:
+    """``trajectory.<key>`` if exactly one key (or its value) appears in ``message``."""
+    hits = [k for k, v in table.items() if k in message or (v != "" and repr(v) in message)]
+    return f"{_P}.{hits[0]}" if len(hits) == 1 else _P
+
+
+def _from_path(path: Path, d: Mapping[str, Any], R0: np.ndarray) -> Trajectory:
+    """A path with the common keys: the half-sine profile and the orientation."""
+    if not isinstance(path, Path):
+        raise ParameterError(_P, f"the path builder gave a {type(path).__name__}, not a Path")
+    length = path.length if math.isfinite(path.length) else None
+    profile = _profile(d, _phases(d, None), default_length=length)
+    if profile.length > path.length * (1.0 + 1e-12):
+        key = "length" if "length" in d else "cruise_speed"
+        raise ParameterError(
+            f"{_P}.{key}",
+            f"the profile covers {profile.length:.6g} m, beyond the path's {path.length:.6g} m",
+        )
+    return Trajectory(path, profile, _orientation(d, R0))
+
+
+def _checked(name: str, out: Any, d: Mapping[str, Any], R0: np.ndarray) -> Trajectory:
+    """A full builder's reference, refused if it ignored ``orientation`` or ``length``."""
+    if not isinstance(out, Trajectory):
+        raise ParameterError(_P, f"kind {name!r}'s builder gave a {type(out).__name__}")
+    hint = "a builder must handle the common keys (or give TrajectoryKind(path=...))"
+    if "orientation" in d:
+        want = _orientation(d, R0)
+        if not np.allclose(np.asarray(out.orientation), want, atol=1e-9):
+            raise ParameterError(f"{_P}.orientation", f"kind {name!r} ignored it: {hint}")
+    if "length" in d:
+        want_l = number(d, "length", 1e-4, 1e4, _P)
+        if not math.isclose(out.length, want_l, rel_tol=1e-9):
+            raise ParameterError(
+                f"{_P}.length", f"kind {name!r} covers {out.length:.6g} m, not {want_l:.6g}: {hint}"
+            )
+    return out
 
 
 # --------------------------------------------------------------------------- builders

@@ -143,8 +143,8 @@ class Path(ABC):
     def check(self, s_max: float, samples: int = 33) -> None:
         """Verify the contract at ``samples`` arc lengths evenly spread on ``[0, s_max]`` [m].
 
-        At each s: nine finite floats; |p'| = 1; p' ⟂ p''; p' equal to the
-        one-sided difference quotient of p and p'' to that of p' (from either
+        At each s: nine finite floats; |p'| = 1; p' equal to the one-sided
+        difference quotient of p; p' ⟂ p''; p'' equal to that of p' (from either
         side, so a corner or a curvature jump passes; neither side looks
         below s = 0 or beyond :attr:`length`); :meth:`evaluate_many` equal to
         :meth:`components`. Tolerances in :data:`PATH_TOLERANCES`.
@@ -178,13 +178,10 @@ class Path(ABC):
         if bad.any():
             i = int(np.argmax(bad))
             _fail(name, grid[i], f"|p'| = {norm[i]:.9g}, not 1: s must be the arc length")
-        dot = np.sum(d * k, axis=1)
-        bad = np.abs(dot) > tol["orthogonal"] * scale
-        if bad.any():
-            i = int(np.argmax(bad))
-            _fail(name, grid[i], f"p'·p'' = {dot[i]:.3g}, not 0: |p'| is not constant")
-        for cols, what, unit in ((slice(0, 3), "p' differs from dp/ds", ""),
-                                 (slice(3, 6), "p'' differs from dp'/ds", " 1/m")):  # fmt: skip
+        for cols, what, unit in ((slice(0, 3), "p' is not dp/ds: the tangent is not the "
+                                  "derivative of the point", ""),
+                                 (slice(3, 6), "p'' is not dp'/ds: the curvature is not the "
+                                  "derivative of the tangent", " 1/m")):  # fmt: skip
             base = c[0, :, cols]
             err = np.stack([
                 np.max(np.abs((c[1, :, cols] - base) / h - c[0, :, cols.start + 3:cols.stop + 3]),
@@ -196,7 +193,14 @@ class Path(ABC):
             bad = best > tol["difference"] * scale
             if bad.any():
                 i = int(np.argmax(bad))
-                _fail(name, grid[i], f"{what} (difference quotient) by {best[i]:.3g}{unit}")
+                off = f"{best[i]:.3g}{unit}"
+                _fail(name, grid[i], f"{what} (the difference quotient is off by {off})")
+            if cols.start == 0:  # p' = dp/ds holds: p' ⟂ p'' is then |p'| constant
+                dot = np.sum(d * k, axis=1)
+                bad = np.abs(dot) > tol["orthogonal"] * scale
+                if bad.any():
+                    i = int(np.argmax(bad))
+                    _fail(name, grid[i], f"p'·p'' = {dot[i]:.3g}, not 0: |p'| is not constant")
         rows = c[0]
         many = self.evaluate_many(grid)
         got = np.concatenate([np.asarray(x, dtype=float) for x in many], axis=-1)

@@ -76,6 +76,15 @@ _MATCH_TOL = 1e-9  # relative tolerance between a record and a source's record
 def register_trajectory_kind(kind: TrajectoryKind) -> None:
     """Make ``kind`` available to scenario files as ``[trajectory] kind = kind.name``.
 
+    Every kind accepts the common keys (:data:`~.kinds.COMMON_KEYS`: the
+    half-sine profile's ``accel_time``, ``cruise_time``, ``decel_time``,
+    ``cruise_speed`` or ``length``, and ``orientation``). A kind built from
+    ``path=`` gets them read by the registry; one built from ``build=`` must
+    read them itself, and a reference that ignores a given ``orientation`` or
+    ``length`` is refused. A builder's ``ValueError``/``TypeError``/``KeyError``
+    becomes a one-line ``ParameterError`` naming ``trajectory.<key>`` where the
+    message shows the key or its value (:meth:`~.kinds.TrajectoryKind.make`).
+
     Raises
     ------
     ParameterError
@@ -132,13 +141,13 @@ class TableTrajectory(TrajectorySource):
     def build(self, p0: npt.ArrayLike, R0: npt.ArrayLike) -> Trajectory:
         """The kind's reference from the initial pose; errors name ``trajectory.<key>``."""
         try:
-            builder = TRAJECTORY_KINDS[self.kind].build
+            kind = TRAJECTORY_KINDS[self.kind]
         except KeyError:
             raise ParameterError(
                 "trajectory.kind", f"{self.kind!r} is no longer registered"
             ) from None
         try:
-            return builder(self.table, np.asarray(p0, dtype=float), np.asarray(R0, dtype=float))
+            return kind.make(self.table, np.asarray(p0, dtype=float), np.asarray(R0, dtype=float))
         except ParameterError as exc:
             if exc.field.startswith("trajectory"):
                 raise
