@@ -35,7 +35,6 @@ it exactly. Tables:
 from __future__ import annotations
 
 import copy
-import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -50,7 +49,7 @@ from ..estimation.noise import MeasurementNoise
 from ..exceptions import ConfigError, ParameterError
 from ..io import check_depth, read_json
 from ..model.parameter_schema import check_payload
-from ..model.parameters import UVMSParameters, load_parameters, parameters_digest
+from ..model.parameters import UVMSParameters
 from ..model.uvms import UVMSModel
 from ..names import check_name
 from ..planning.config import PlannerConfig, load_scenario, merge_scenario
@@ -58,6 +57,7 @@ from ..planning.hqp import HQPSettings, settings_from_table
 from ..planning.limits.velocity import default_v_max
 from ..planning.trajectories import Trajectory, TrajectorySource, as_source
 from ..validation import merge_tables, table
+from .scenario_model import model_record, recorded_joints, resolve_parameters
 from .scenario_schema import PLANT_TABLE, RUN_RECORD, SCENARIO_FILE, SENSORS_TABLE
 
 __all__ = ["PlantConfig", "Scenario", "SensorConfig", "ideal_plant", "load", "model_record"]
@@ -267,7 +267,7 @@ class Scenario:
         check_depth(d, "scenario")
         if not isinstance(d, Mapping):
             raise ParameterError("scenario", f"expected a table, got {type(d).__name__}")
-        parameters, record = _parameters(d, parameters)
+        parameters, record = resolve_parameters(d, parameters)
         n = parameters.manipulator.n_joints
         if n_joints is not None and n_joints != n:
             raise ParameterError("n_joints", f"the scenario's model has {n} joints, got {n_joints}")
@@ -350,110 +350,6 @@ def _is_given(d: Mapping[str, Any]) -> bool:
     return isinstance(traj, Mapping) and traj.get("kind") == "given"
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def model_record(parameters: UVMSParameters, path: str | Path | None = None) -> dict[str, Any]:
-    """What a scenario table records of its UVMS (``{}`` for the paper's system).
-
-    With ``path`` (the file the parameters were read from):
-    ``{"model": {"kind": "file", "path": <absolute>, "sha256": <of its bytes>, "n_joints": n}}``;
-    without: ``{"model": {"kind": "given", "sha256": <parameters_digest>, "n_joints": n}}``,
-    or nothing when the parameters are the paper's exactly (``n_joints`` sizes the
-    record's check before the model is read).
-    """
-    n = parameters.manipulator.n_joints
-    if path is not None:
-        p = Path(path).resolve()
-        return {"model": {"kind": "file", "path": str(p), "sha256": _sha256(p), "n_joints": n}}
-    digest = parameters_digest(parameters)
-    if digest == _paper_digest():
-        return {}
-    return {"model": {"kind": "given", "sha256": digest, "n_joints": n}}
-
-
-_PAPER_DIGEST: list[str] = []
-
-
-def _paper_digest() -> str:
-    if not _PAPER_DIGEST:
-        _PAPER_DIGEST.append(parameters_digest(load_parameters()))
-    return _PAPER_DIGEST[0]
-
-
-def _parameters(
-    d: Mapping[str, Any], given: UVMSParameters | UVMSModel | None
-) -> tuple[UVMSParameters, dict[str, Any]]:
-    """The UVMS of a scenario table and what its table records of it (:func:`model_record`).
-
-    ``given`` (parameters from Python) wins over the ``model`` key; a record of
-    given parameters needs them again, and they must be the ones recorded.
-    """
-    entry = d.get("model")
-    recorded = entry if isinstance(entry, Mapping) else None
-    if given is not None:
-        params = given.params if isinstance(given, UVMSModel) else given
-        if not isinstance(params, UVMSParameters):
-            raise ParameterError(
-                "parameters",
-                f"expected UVMSParameters or a UVMSModel, got {type(given).__name__}",
-            )
-        if recorded is not None and recorded.get("kind") == "given":
-            digest = parameters_digest(params)
-            if digest != recorded.get("sha256"):
-                raise ParameterError(
-                    "model", f"the parameters given are not the ones recorded (sha256 "
-                    f"{digest[:12]}…, recorded {str(recorded.get('sha256'))[:12]}…)",
-                )  # fmt: skip
-        return params, model_record(params)
-    if entry is None:
-        return load_parameters(), {}
-    if isinstance(entry, str):
-        if not entry:
-            raise ParameterError("model", "expected the path of a parameter file, got ''")
-        if not Path(entry).is_file():
-            raise ParameterError("model", f"{entry!r} is not a file")
-        params = load_parameters(entry)
-        return params, model_record(params, entry)
-    if recorded is None:
-        raise ParameterError(
-            "model", f"expected the path of a parameter file or a model record, got {entry!r}"
-        )
-    kind = recorded.get("kind")
-    if kind == "given":
-        raise ParameterError(
-            "model",
-            "'given': this run's UVMS was passed from Python (parameters sha256 "
-            f"{str(recorded.get('sha256'))[:12]}…); the record holds their digest only: "
-            "repeat it with load(record, parameters=<the UVMSParameters>)",
-        )
-    if kind != "file" or not isinstance(recorded.get("path"), str):
-        raise ParameterError(
-            "model", f'expected {{kind = "file", path, sha256}} or {{kind = "given", sha256}}, '
-            f"got {dict(recorded)!r}",
-        )  # fmt: skip
-    path = Path(recorded["path"])
-    if not path.is_file():
-        raise ParameterError("model", f"{str(path)!r} (recorded) is not a file")
-    sha = _sha256(path)
-    if "sha256" in recorded and sha != recorded["sha256"]:
-        raise ParameterError(
-            "model", f"{path} changed since the run was recorded (sha256 {sha[:12]}…, "
-            f"recorded {str(recorded['sha256'])[:12]}…): restore it, or pass its "
-            "parameters: load(record, parameters=p)",
-        )  # fmt: skip
-    params = load_parameters(path)
-    return params, model_record(params, path)
-
-
-def _recorded_joints(scenario: Mapping[str, Any]) -> int:
-    """The joint count a record's ``model`` states (3, the paper's, without one)."""
-    entry = scenario.get("model")
-    n = entry.get("n_joints", 3) if isinstance(entry, Mapping) else 3
-    return n if isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 64 else 3
-
-
 _SIZED_HINT = "the vectors of a scenario have 6 + n entries for the model's n joints"
 
 
@@ -524,7 +420,7 @@ def load(
         if not isinstance(raw, dict):
             raise ConfigError("scenario", f"{path}: expected a JSON object (scenario or record)")
         if isinstance(raw.get("scenario"), Mapping):  # a saved run's record
-            n = _recorded_joints(raw["scenario"])
+            n = recorded_joints(raw["scenario"])
             raw = dict(RUN_RECORD.check(raw, "", {"n_dof": 6 + n, "n_joints": n})["scenario"])
     else:
         raw = load_scenario(name_or_path)
