@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from uvms_opt.sim import load
+from uvms_opt import load_model
+from uvms_opt.planning import HalfSineProfile, HelixPath, Trajectory
+from uvms_opt.sim import Scenario, load
 from uvms_opt.sim.compare import (
     _METRICS,
     PAPER_BOUNDS,
@@ -10,6 +12,7 @@ from uvms_opt.sim.compare import (
     _findings,
     compare,
     markdown,
+    paper_study,
 )
 
 
@@ -75,3 +78,42 @@ def test_markdown_of_a_papers_scenario_says_paper_yes() -> None:
     assert _bounds_row(comparison, "line") == (
         "| proposed_c1's demand B⁺u_c within ±60 N / ±3 N·m | yes | yes |"
     )
+
+
+def test_paper_study_is_the_content_not_the_name() -> None:
+    assert paper_study(load("line")) == ("line", [])
+    assert paper_study(load("circle")) == ("circle", [])
+    # seed, name and method tuning may differ
+    tuned = load("line", {"seed": 3, "name": "mine", "controller": {"T": 0.3}})
+    assert paper_study(tuned) == ("line", [])
+    assert paper_study(load("line", {"plant": {"current": "none"}})) == (None, ["plant"])
+    assert paper_study(load("line", {"planner": {"lam": 0.2}})) == (None, ["planner.lam"])
+    assert paper_study(load("tight"))[0] is None
+
+
+def _helix_line() -> Scenario:
+    """The README's example: the line's file on a 3 s helix, keeping the name ``line``."""
+    model = load_model()
+    pose = model.forward_kinematics(model.initial_state()[0])
+    helix = Trajectory(
+        HelixPath(pose[:3, 3], [1, 0, 0], [0, 1, 0], 0.3, 0.2),
+        HalfSineProfile(1.0, 1.0, 1.0, 0.2),
+        pose[:3, :3],
+    )
+    return load("line", {"duration": 1.0}).with_trajectory(helix)
+
+
+def test_a_scenario_named_line_on_another_path_gets_no_paper_claims() -> None:
+    sc = _helix_line()
+    assert sc.name == "line"
+    assert paper_study(sc) == (None, ["trajectory", "duration"])
+    result = compare([sc], ["proposed_c1", "proposed_c2"])
+    f = result["scenarios"]["line"]["findings"]
+    assert f["paper_claim_pct"] == {}
+    assert f["paper_claim_within_bounds"] is None
+    assert "trajectory, duration" in f["paper_note"]
+    md = markdown(result)
+    (energy,) = [r for r in md.splitlines() if r.startswith("| energy, proposed_c1")]
+    assert energy.endswith("| — |") and "48.0" not in md
+    assert _bounds_row(result, "line").endswith("| — |")
+    assert "Paper: — (not the paper's study" in md

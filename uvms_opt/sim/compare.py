@@ -3,14 +3,20 @@
 :func:`compare` runs each method of :data:`PAPER_METHODS` on each scenario
 and returns the ``comparison.json`` structure; :func:`markdown` renders it
 beside the paper's claims (the reductions of its §5, :data:`PAPER_CLAIMS`, and
-the actuator bounds, :data:`PAPER_BOUNDS`) for the scenarios the paper ran,
-"—" for the others. The metrics are those of ``docs/model.md`` §9.
+the actuator bounds, :data:`PAPER_BOUNDS`) for a scenario that is the paper's
+study (:func:`paper_study`: equal to a shipped study in everything the paper
+fixes, whatever its name), "—" and a note for the others. The metrics are
+those of ``docs/model.md`` §12.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import fields, is_dataclass
+from functools import cache
 from typing import Any
+
+import numpy as np
 
 from .harness import simulate
 from .metrics import METRIC_UNITS, metrics
@@ -20,10 +26,12 @@ from .scenario import Scenario
 __all__ = [
     "PAPER_BOUNDS",
     "PAPER_CLAIMS",
+    "PAPER_FIXED",
     "PAPER_METHODS",
     "Method",
     "compare",
     "markdown",
+    "paper_study",
     "parse_method",
 ]
 
@@ -47,6 +55,17 @@ c1 against H∞-EKF c1 position and orientation error integrals."""
 PAPER_BOUNDS: dict[str, tuple[float, float]] = {"line": (60.0, 3.0), "circle": (60.0, 3.0)}
 """Per scenario the paper ran, the bounds (thrust [N], joint torque [N·m]) within which
 it states the proposed c1's actuators stay."""
+
+PAPER_FIXED: tuple[str, ...] = (
+    "trajectory", "duration", "model", "plant", "sensors", "planner.dt", "planner.K_f",
+    "planner.K_s", "planner.alpha", "planner.lam", "planner.t_s", "planner.K_zeta",
+    "planner.table5_reading", "planner.w_reading",
+)  # fmt: skip
+"""What a scenario must share with a shipped study for the paper's claims to apply
+(docs/model.md §12): the reference, the duration, the UVMS, the true plant, the
+sensors, and Table 5 with the period. The name, the seed and each method's tuning
+(``[controller]``, ``[estimator]``, ``[planner.hqp]``, the planner's roll and
+singularity options) may differ."""
 
 _METRICS = (
     "iae_pos", "iae_ori", "energy", "work", "max_thrust", "max_torque",
@@ -72,6 +91,63 @@ def parse_method(name: str) -> Method:
         f"{name!r} is not <controller>_<planner>[_<allocator>] with controller in "
         f"{list(CONTROLLERS)}, planner in {list(PLANNERS)}, allocator in {list(ALLOCATORS)}",
     )
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equality through dataclasses, mappings, sequences and arrays."""
+    if is_dataclass(a) and is_dataclass(b) and type(a) is type(b):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray | list | tuple) or isinstance(b, np.ndarray | list | tuple):
+        x, y = np.asarray(a), np.asarray(b)
+        return x.shape == y.shape and bool(np.array_equal(x, y))
+    return bool(a == b)
+
+
+def _fixed(sc: Scenario) -> dict[str, Any]:
+    """The :data:`PAPER_FIXED` values of ``sc``, validated (defaults filled in)."""
+    from ..model.parameters import parameters_digest
+
+    out: dict[str, Any] = {
+        "trajectory": sc.planner.trajectory.record(),
+        "duration": sc.duration,
+        "model": parameters_digest(sc.parameters),
+        "plant": sc.plant,
+        "sensors": sc.sensors,
+    }
+    for key in PAPER_FIXED:
+        if key.startswith("planner."):
+            out[key] = getattr(sc.planner, key.split(".", 1)[1])
+    return out
+
+
+@cache
+def _shipped_fixed(name: str) -> dict[str, Any]:
+    from .scenario import load
+
+    return _fixed(load(name))
+
+
+def paper_study(sc: Scenario) -> tuple[str | None, list[str]]:
+    """Which of the paper's studies ``sc`` is, and else where it differs from the nearest.
+
+    ``sc`` is the study ``s`` of :data:`PAPER_CLAIMS` (``"line"``, ``"circle"``)
+    when its :data:`PAPER_FIXED` values equal those of the shipped ``s``,
+    whatever its name. Returns ``(s, [])``, or ``(None, keys)`` with the keys
+    in which it differs from the shipped study of its name (or the fewest,
+    for another name).
+    """
+    ours = _fixed(sc)
+    diffs = {
+        study: [k for k in PAPER_FIXED if not _same(ours[k], _shipped_fixed(study)[k])]
+        for study in PAPER_CLAIMS
+    }
+    for study, keys in diffs.items():
+        if not keys:
+            return study, []
+    nearest = sc.name if sc.name in diffs else min(diffs, key=lambda s: len(diffs[s]))
+    return None, diffs[nearest]
 
 
 def _reduction(ours: float, theirs: float) -> float:
@@ -114,18 +190,26 @@ def compare(
             if keep is not None:
                 keep(res)
         bounds = (sc.plant.max_thrust, sc.plant.max_torque)
-        entry["findings"] = _findings(entry["methods"], sc.name, bounds)
+        study, differs = paper_study(sc)
+        entry["findings"] = _findings(entry["methods"], study, bounds)
+        if study is None:
+            nearest = sc.name if sc.name in PAPER_CLAIMS else "line/circle"
+            entry["findings"]["paper_note"] = (
+                f"not the paper's study: differs from the shipped {nearest} in "
+                + ", ".join(differs)
+            )
         out["scenarios"][sc.name] = entry
     return out
 
 
 def _findings(
-    methods: dict[str, dict[str, float]], scenario: str, bounds: tuple[float, float]
+    methods: dict[str, dict[str, float]], study: str | None, bounds: tuple[float, float]
 ) -> dict[str, Any]:
-    """The reductions measured, the paper's claims for ``scenario`` and the bounds' finding.
+    """The reductions measured, the paper's claims for ``study`` and the bounds' finding.
 
-    ``bounds`` are the scenario's own (thrust [N], torque [N·m]); the paper's
-    within-bounds claim applies only to a scenario it ran, at the bounds it ran.
+    ``study`` is the paper's study the scenario is (:func:`paper_study`), or
+    None: no claim applies. ``bounds`` are the scenario's own (thrust [N],
+    torque [N·m]); the within-bounds claim applies only at the bounds it ran.
     """
     f: dict[str, Any] = {}
     if "proposed_c1" in methods and "proposed_c2" in methods:
@@ -154,10 +238,10 @@ def _findings(
         f["proposed_c1_within_bounds"] = bool(
             p["max_thrust_demand"] <= max_thrust and p["max_torque_demand"] <= max_torque
         )
-    paper_ran = PAPER_BOUNDS.get(scenario) == (max_thrust, max_torque)
+    paper_ran = study is not None and PAPER_BOUNDS.get(study) == (max_thrust, max_torque)
     return {
         "measured_reduction_pct": f,
-        "paper_claim_pct": PAPER_CLAIMS.get(scenario, {}),
+        "paper_claim_pct": PAPER_CLAIMS.get(study, {}) if study is not None else {},
         "bounds": {"max_thrust": max_thrust, "max_torque": max_torque},
         "paper_claim_within_bounds": True if paper_ran else None,
     }
@@ -201,5 +285,7 @@ def markdown(comparison: dict[str, Any]) -> str:
                 f"| proposed_c1's demand B⁺u_c within ±{b['max_thrust']:g} N / "
                 f"±{b['max_torque']:g} N·m | {'yes' if ok else 'no'} | {paper} |"
             )
+        if "paper_note" in f:
+            lines += ["", f"Paper: — ({f['paper_note']}; docs/model.md §12)."]
         lines.append("")
     return "\n".join(lines)
