@@ -29,8 +29,10 @@ def add_parser(sub: Any) -> None:
         "plan",
         help="plan the end-effector trajectory (closed form or HQP, docs/model.md §8)",
         description="Plan on the planned state, before any run. The closed forms plan\n"
-        "exactly what `uvms-opt simulate` follows; hqp plans offline with no disturbance\n"
-        "estimate (in a run it plans each period with the controller's latest one).",
+        "exactly what `uvms-opt simulate` follows. hqp plans a step per period from its\n"
+        "own planned state, as in `simulate`, but with no disturbance estimate (in a run\n"
+        "each step takes the controller's latest). A plan is ok, degraded (an hqp step\n"
+        "relaxed, widened, infeasible or failed: counts in plan.json) or diverged.",
         epilog=f"{PLANNERS_HELP}\n\n{TRAJECTORIES_HELP}\n\n{EXIT_STATUS_HELP}",
         formatter_class=HelpFormatter,
     )
@@ -93,8 +95,10 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_json(out.path("plan.json"), summary)
         atomic_write_bytes(out.path("plan.png"), png)
     s = plan.summary()
+    why = f" ({plan.message})" if plan.message else ""
     print(
-        f"{args.planner}: {plan.status}; max |e_pos| {s['max_error_position_m'] * 1e3:.3f} mm, "
+        f"{args.planner}: {plan.status}{why}; "
+        f"max |e_pos| {s['max_error_position_m'] * 1e3:.3f} mm, "
         f"int ||zeta||^2 {s['int_zeta_sq']:.4f}, int ||zeta_dot||^2 {s['int_zeta_dot_sq']:.4f}"
     )
     t = out.target

@@ -84,9 +84,12 @@ class Plan:
     alpha
         α(t) (N,) (1 where unused).
     status
-        ``"ok"`` or ``"diverged"``; a diverged plan is cut where it diverged.
+        ``"ok"``, ``"degraded"`` (it ran to its end but some steps were not
+        clean: an :class:`~.hqp.HQPPlan`'s relaxed, infeasible or failed steps)
+        or ``"diverged"`` (cut where it diverged); docs/model.md §11, "The
+        status of a run".
     message
-        Why it diverged, or empty.
+        What degraded it (with counts) or why it diverged, or empty.
     """
 
     variant: str
@@ -104,7 +107,7 @@ class Plan:
 
     @property
     def ok(self) -> bool:
-        """True if the plan ran to the end."""
+        """True if the plan ran to the end with every step clean (``status == "ok"``)."""
         return self.status == "ok"
 
     def integrals(self) -> dict[str, float]:

@@ -262,7 +262,7 @@ PLANNERS.register(
 
 @PLANNERS.register("hqp")
 def _online_hqp(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> ReferenceSource:
-    """Hierarchical QP over c1's tasks ([planner.hqp]); planned online, on its own plan."""
+    """Hierarchical QP over c1's tasks ([planner.hqp]); a step per period, from its own plan."""
     config = replace(scenario.planner, variant="c1")
     planner = build_hqp_planner(model, config, scenario.hqp, xi0=xi0)
     return OnlineHQP(planner, xi0, scenario.duration)

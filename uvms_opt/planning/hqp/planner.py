@@ -62,9 +62,16 @@ class HQPPlan(Plan):
     residuals
         Per-step level residuals (N, L).
     relaxation
-        Largest slack of the hard constraints per step (N,).
+        Largest slack the solver gave a hard constraint per step (N,); rows a
+        limit widened are not in it (they are in ``relaxed_rows``).
     solve_time
         Backend time per step (N,) [s].
+    relaxed_rows
+        How many steps each hard-constraint row was relaxed or widened in.
+
+    A plan that ran to its end with any step not ``optimal`` is ``degraded``
+    (:attr:`status`, the counts in :attr:`message`; docs/model.md §11, "The
+    status of a run").
     """
 
     statuses: np.ndarray = field(default_factory=lambda: np.array([], dtype=object))
@@ -72,6 +79,15 @@ class HQPPlan(Plan):
     residuals: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     relaxation: np.ndarray = field(default_factory=lambda: np.zeros(0))
     solve_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    relaxed_rows: dict[str, int] = field(default_factory=dict)
+
+    def step_counts(self) -> dict[str, int]:
+        """``n_steps`` and the steps ``n_relaxed``, ``n_infeasible``, ``n_failed`` (the rest)."""
+        s = self.statuses.astype(str)
+        relaxed, infeasible = int(np.sum(s == "relaxed")), int(np.sum(s == "infeasible"))
+        failed = s.size - int(np.sum(s == "optimal")) - relaxed - infeasible
+        return {"n_steps": int(s.size), "n_relaxed": relaxed, "n_infeasible": infeasible,
+                "n_failed": failed}  # fmt: skip
 
     def summary(self) -> dict[str, Any]:
         """Scalar metrics of the plan, with the count of each step status."""
@@ -79,7 +95,9 @@ class HQPPlan(Plan):
         return {
             **super().summary(),
             "hqp_statuses": {str(v): int(c) for v, c in zip(values, counts, strict=True)},
-            "max_relaxation": float(self.relaxation.max(initial=0.0)),
+            "hqp_steps": self.step_counts(),
+            "relaxed_rows": dict(self.relaxed_rows),
+            "max_slack": float(self.relaxation.max(initial=0.0)),
             "median_solve_time_us": float(np.median(self.solve_time) * 1e6)
             if self.solve_time.size
             else 0.0,
@@ -104,6 +122,7 @@ class _Log:
         self.residuals = np.zeros((n, len(names)))
         self.relaxation = np.zeros(n)
         self.solve_time = np.zeros(n)
+        self.relaxed_rows: dict[str, int] = {}
 
     def add(self, result: HQPResult) -> None:
         k = self.k
@@ -112,6 +131,8 @@ class _Log:
             self.residuals[k] = [lv.residual for lv in result.levels]
             self.relaxation[k] = result.relaxation
             self.solve_time[k] = result.solve_time
+            for row in dict.fromkeys(result.relaxed):
+                self.relaxed_rows[row] = self.relaxed_rows.get(row, 0) + 1
         self.k = k + 1
 
 
@@ -348,7 +369,11 @@ class HierarchicalPlanner(KinematicPlanner):
         return result.zeta, result
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> HQPPlan:
-        """Plan offline (as :meth:`~..planner.KinematicPlanner.run`), with per-step outcomes."""
+        """Plan offline (as :meth:`~..planner.KinematicPlanner.run`), with per-step outcomes.
+
+        ``status`` is ``degraded`` when the plan ran to its end but a step was
+        not ``optimal`` (relaxed, widened, infeasible, failed, invalid input).
+        """
         T = self.trajectory.duration if duration is None else float(duration)
         log = _Log(round(T / self.dt) + 1, self.level_names)
         self._log = log
@@ -358,11 +383,18 @@ class HierarchicalPlanner(KinematicPlanner):
             self._log = None
         n = plan.time.shape[0]
         base = {f.name: getattr(plan, f.name) for f in dataclasses.fields(Plan)}
-        return HQPPlan(
+        hqp = HQPPlan(
             **base,
             statuses=log.statuses[:n], level_names=log.names, residuals=log.residuals[:n],
             relaxation=log.relaxation[:n], solve_time=log.solve_time[:n],
+            relaxed_rows=log.relaxed_rows,
         )  # fmt: skip
+        counts = hqp.step_counts()
+        parts = [f"{counts[f'n_{w}']} of {counts['n_steps']} HQP steps {w}"
+                 for w in ("relaxed", "infeasible", "failed") if counts[f"n_{w}"]]  # fmt: skip
+        if plan.status == "ok" and parts:
+            return replace(hqp, status="degraded", message="; ".join(parts))
+        return hqp
 
     # ------------------------------------------------------------------ energy helpers
     def _energy(self) -> tuple[EffortGradientTask, HoldingTask]:
