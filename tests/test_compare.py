@@ -117,3 +117,16 @@ def test_a_scenario_named_line_on_another_path_gets_no_paper_claims() -> None:
     assert energy.endswith("| — |") and "48.0" not in md
     assert _bounds_row(result, "line").endswith("| — |")
     assert "Paper: — (not the paper's study" in md
+
+
+def test_compare_is_exported_and_simulate_says_it_takes_objects() -> None:
+    import inspect
+
+    import uvms_opt.sim as sim
+
+    assert "compare" in sim.__all__ and sim.compare is compare
+    params = inspect.signature(sim.simulate).parameters
+    assert "KinematicPlanner" in str(params["planner"].annotation)
+    assert "Controller" in str(params["controller"].annotation)
+    doc = " ".join((sim.simulate.__doc__ or "").split())
+    assert "hand-built object" in doc and "initial_state=(xi0, zeta0)" in doc

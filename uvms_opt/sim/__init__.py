@@ -1,5 +1,6 @@
-"""Simulation: scenarios, the true plant, the loop assembled from named parts, results, metrics."""
+"""Simulation: scenarios, the plant, the loop assembled from parts, results, metrics, compare."""
 
+from .compare import compare
 from .components import (
     ALLOCATORS,
     ESTIMATORS,
@@ -40,6 +41,7 @@ __all__ = [
     "SimulationResult",
     "actuation_parameters",
     "build_method",
+    "compare",
     "ideal_plant",
     "load",
     "method_name",

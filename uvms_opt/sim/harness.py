@@ -1,8 +1,8 @@
 """The simulation harness: any planner × controller × allocator × estimator on the true plant.
 
-:func:`simulate` assembles the method by name (:func:`~.method.build_method`)
-and runs its loop (:meth:`~.method.Method.run`). One control period k, at
-t_k = k Δt (docs/model.md §11, "One control period and the seed"):
+:func:`simulate` assembles the method from named or hand-built parts
+(:func:`~.method.build_method`) and runs its loop (:meth:`~.method.Method.run`).
+One control period k, at t_k = k Δt (docs/model.md §11, "One control period and the seed"):
 
 1. the sensors measure z_k = ξ(t_k) + noise (or nothing: dropout);
 2. the estimator predicts over the past period with the force applied then
@@ -21,9 +21,13 @@ seeded by the scenario.
 
 from __future__ import annotations
 
+from ..allocation.base import Allocator
+from ..control.base import Controller
 from ..control.config import CONTROLLERS
+from ..estimation.base import Estimator
 from ..exceptions import ParameterError
-from .components import ALLOCATORS, ESTIMATORS, PLANNERS
+from ..planning.planner import KinematicPlanner
+from .components import ALLOCATORS, ESTIMATORS, PLANNERS, ReferenceSource
 from .method import Progress, build_method, method_name
 from .result import SimulationResult
 from .scenario import Scenario
@@ -33,10 +37,10 @@ __all__ = ["ALLOCATORS", "CONTROLLERS", "ESTIMATORS", "PLANNERS", "method_name",
 
 def simulate(
     scenario: Scenario,
-    planner: str = "c1",
-    controller: str = "proposed",
-    allocator: str = "pinv",
-    estimator: str = "ekf",
+    planner: str | KinematicPlanner | ReferenceSource = "c1",
+    controller: str | Controller = "proposed",
+    allocator: str | Allocator = "pinv",
+    estimator: str | Estimator = "ekf",
     progress: Progress | None = None,
 ) -> SimulationResult:
     """Run one method on ``scenario`` and record it.
@@ -46,9 +50,19 @@ def simulate(
     scenario
         The validated scenario (:func:`uvms_opt.sim.scenario.load`).
     planner, controller, allocator, estimator
-        Components by name (:data:`PLANNERS`, :data:`~uvms_opt.control.CONTROLLERS`,
-        :data:`ALLOCATORS`, :data:`ESTIMATORS`); an unknown name raises
-        :class:`~uvms_opt.exceptions.ParameterError` listing the known ones.
+        Each a name (:data:`PLANNERS`, :data:`~uvms_opt.control.CONTROLLERS`,
+        :data:`ALLOCATORS`, :data:`ESTIMATORS`; an unknown name raises
+        :class:`~uvms_opt.exceptions.ParameterError` listing the known ones)
+        or a hand-built object: a
+        :class:`~uvms_opt.planning.HierarchicalPlanner` (planned each period),
+        another :class:`~uvms_opt.planning.KinematicPlanner` (planned before
+        the run) or a :class:`~.components.ReferenceSource`; a
+        :class:`~uvms_opt.control.Controller`, an
+        :class:`~uvms_opt.allocation.Allocator`, an
+        :class:`~uvms_opt.estimation.Estimator`, as
+        :func:`~.method.build_method` takes them. To start from another
+        initial state, or to observe the loop, use
+        ``build_method(scenario, …, initial_state=(xi0, zeta0)).run(observers=[…])``.
     progress
         Called with the completed fraction in [0, 1] about every 10 % of the run.
 
