@@ -21,7 +21,8 @@ from numba import njit
 from ..exceptions import ArgumentTypeError
 
 __all__ = ["INVALID_INPUT", "LOWER", "MAGNITUDE", "MAX_ENTRY", "UPPER", "check_finite",
-           "dense_ok", "dense_violation", "entry_status"]  # fmt: skip
+           "dense_ok", "dense_violation", "entry_status", "first_out_of_range",
+           "within_range"]  # fmt: skip
 
 INVALID_INPUT = "invalid input"
 """The status prefix of a solve refused for its data: ``"invalid input: <argument>:
@@ -79,6 +80,31 @@ def dense_ok(
             return False
     for i in range(lb.shape[0]):
         if not lb[i] <= MAX_ENTRY:
+            return False
+    return True
+
+
+@njit(cache=True)
+def first_out_of_range(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> int:
+    """0 if the 1-D arrays a, b, c lie within ±MAX_ENTRY, else 1, 2 or 3: the first that does not.
+
+    One compiled pass (NaN is out of range): a caller's cheap gate before
+    naming the entry with :func:`entry_status`.
+    """
+    if not within_range(a):
+        return 1
+    if not within_range(b):
+        return 2
+    if not within_range(c):
+        return 3
+    return 0
+
+
+@njit(cache=True)
+def within_range(v: np.ndarray) -> bool:
+    """True if every entry of the 1-D ``v`` lies within ±MAX_ENTRY (False for NaN, ±inf)."""
+    for i in range(v.shape[0]):
+        if not abs(v[i]) <= MAX_ENTRY:
             return False
     return True
 

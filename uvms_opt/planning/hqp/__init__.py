@@ -6,7 +6,8 @@ stack; levels are solved in strict priority (or weighted), every level under
 the hard constraints of the limits (:mod:`uvms_opt.planning.limits`).
 Modules: :mod:`.settings` (the scenario's ``[planner.hqp]`` table, the solver
 settings), :mod:`.stack` (building the problems), :mod:`.kernels` (numba),
-:mod:`.solve` (cascade, weighted, relaxation, results), :mod:`.planner`.
+:mod:`.solve` (cascade, weighted, relaxation, results), :mod:`.inputs` (a step's
+inputs checked, a refused step), :mod:`.planner`.
 The math and the measurements are in docs/model.md §8.
 """
 

@@ -70,11 +70,11 @@ def level_qp(
     x = -(v @ ((v.T @ q) / ev))
     feasible = True
     if top:
-        for i in range(d):
-            if x[i] < lb[i] or x[i] > ub[i]:
+        for i in range(d):  # "not <=": a NaN row is not satisfied
+            if not (lb[i] <= x[i] and x[i] <= ub[i]):
                 feasible = False
         for i in range(G.shape[0]):
-            if G[i] @ x > h[i]:
+            if not G[i] @ x <= h[i]:
                 feasible = False
         return P, q, nxt, rank, np.zeros((0, d)), np.zeros(0), x, feasible
     n = basis.shape[0]
@@ -101,7 +101,7 @@ def level_qp(
     gz = gz[:k].copy()
     hz = hz[:k].copy()
     for i in range(k):
-        if gz[i] @ x > hz[i]:
+        if not gz[i] @ x <= hz[i]:
             feasible = False
     return P, q, nxt, rank, gz, hz, x, feasible
 
@@ -117,11 +117,11 @@ def unconstrained(
 ) -> tuple[np.ndarray, bool]:
     """``x = −P^{-1} q`` and whether it satisfies ``G x ≤ h`` and ``lb ≤ x ≤ ub``."""
     x = np.linalg.solve(P, -q)
-    for i in range(lb.shape[0]):
-        if x[i] < lb[i] or x[i] > ub[i]:
+    for i in range(lb.shape[0]):  # "not <=": a NaN row is not satisfied
+        if not (lb[i] <= x[i] and x[i] <= ub[i]):
             return x, False
     for i in range(G.shape[0]):
-        if G[i] @ x > h[i]:
+        if not G[i] @ x <= h[i]:
             return x, False
     return x, True
 

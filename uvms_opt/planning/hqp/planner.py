@@ -40,9 +40,10 @@ from ..tasks import (
     StepContext,
     actuator_scaling,
 )
+from .inputs import refused_step, screen
 from .settings import HQPSettings, SolverSettings, hqp_metric
 from .solve import HQPResult, ProblemObserver, _worst, solve_stack
-from .stack import TaskStack, build_task_stack
+from .stack import TaskStack, build_task_stack, check_levels, check_limits
 
 __all__ = ["HQPPlan", "HierarchicalPlanner", "build_hqp_planner", "shipped_stack"]
 
@@ -56,7 +57,8 @@ class HQPPlan(Plan):
     Attributes
     ----------
     statuses
-        Per-step status (N,) (``"optimal"``, ``"relaxed"``, ``"infeasible"``, ``"failed: …"``).
+        Per-step status (N,) (``"optimal"``, ``"relaxed"``, ``"infeasible"``, ``"failed: …"``,
+        ``"invalid input: …"``).
     level_names
         Names of the levels, highest first.
     residuals
@@ -212,20 +214,14 @@ class HierarchicalPlanner(KinematicPlanner):
         variables: object = None,
         primary: EndEffectorTask | None = None,
     ) -> None:
-        stack = []
-        for i, level in enumerate(levels):
-            tasks = tuple(level)
-            if not tasks or not all(isinstance(task, QPTask) for task in tasks):
-                raise ParameterError(f"levels[{i}]", "expected a non-empty list of tasks (QPTask)")
-            stack.append(("+".join(task.name for task in tasks), tasks))
+        stack = check_levels(levels)
         names = tuple(name for name, _ in stack)
         if len(set(names)) != len(names):
             raise ParameterError("levels", f"level names must differ (set task.name): {names}")
-        for i, limit in enumerate(limits):
-            if not isinstance(limit, Limit):
-                raise ParameterError(
-                    f"limits[{i}]", f"expected a Limit, got {type(limit).__name__}"
-                )
+        limits = check_limits(limits)
+        if solver is not None and not isinstance(solver, (SolverSettings, HQPSettings)):
+            raise ParameterError("solver", "expected SolverSettings, HQPSettings or None (e.g. "
+                                 f"SolverSettings(backend='daqp')), got {solver!r}")  # fmt: skip
         every = [task for _, tasks in stack for task in tasks]
         if primary is None:
             primary = next((t for t in every if isinstance(t, EndEffectorTask)), None)
@@ -311,8 +307,16 @@ class HierarchicalPlanner(KinematicPlanner):
         :meth:`build_stack`, then :func:`~.solve.solve_stack`. When no level can
         be solved ζ_prev (clipped to the bounds) is returned with the failing
         status. Rows a limit widened (``stack.widened``) are reported like a
-        relaxation.
+        relaxation. Inputs that are not numbers are refused first
+        (:meth:`step`, "Invalid input").
         """
+        invalid = screen(self.model.n_dof, conf.xi, "conf.xi", t, zeta_prev, delta_hat)
+        if invalid is not None:
+            return refused_step(self.level_names, self.index, self.model.n_dof, invalid, zeta_prev)
+        return self._solve(conf, t, zeta_prev, delta_hat)
+
+    def _solve(self, conf: Configuration, t: float, zeta_prev: np.ndarray | None,
+               delta_hat: np.ndarray | None) -> HQPResult:  # fmt: skip
         stack = self.build_stack(conf, t, zeta_prev, delta_hat)
         fallback = None if zeta_prev is None else np.asarray(zeta_prev, float)[self.index]
         result = solve_stack(stack, self.solver, fallback, self.observer)
@@ -335,7 +339,7 @@ class HierarchicalPlanner(KinematicPlanner):
 
     def step(
         self,
-        xi_hat: np.ndarray,
+        xi: np.ndarray,
         t: float,
         zeta_prev: np.ndarray | None = None,
         delta_hat: np.ndarray | None = None,
@@ -344,7 +348,7 @@ class HierarchicalPlanner(KinematicPlanner):
 
         Parameters
         ----------
-        xi_hat
+        xi
             Generalized position ξ (6+n,) [m, rad] planned from (the harness
             passes the planner's own integrated state).
         t
@@ -358,14 +362,33 @@ class HierarchicalPlanner(KinematicPlanner):
         Returns
         -------
         zeta_d
-            The planned velocity over [t, t + Δt] (6+n,).
+            The planned velocity over [t, t + Δt] (6+n,), always finite.
         result
             The step's :class:`~.solve.HQPResult` (status per level, residuals, times).
+
+        Raises
+        ------
+        DimensionError
+            ``xi``, ``zeta_prev`` or ``delta_hat`` not of shape (6+n,).
+        ArgumentTypeError
+            ``t`` not a number.
+
+        Notes
+        -----
+        ξ, ζ_prev, δ̂ not finite (or beyond ±1e150), or t not finite: nothing is
+        built, every level is ``"invalid input: <argument>: …"`` and ζ_d is
+        ζ_prev if valid, else zero (:mod:`.inputs`). ``"optimal"`` is only
+        ever a finite ζ.
         """
-        xi = np.asarray(xi_hat, dtype=float)
+        xi = np.asarray(xi, dtype=float)
         if xi.shape != (self.model.n_dof,):
-            raise DimensionError("xi_hat", (self.model.n_dof,), xi.shape)
-        result = self.solve(Configuration.of(self.model, xi), t, zeta_prev, delta_hat)
+            raise DimensionError("xi", (self.model.n_dof,), xi.shape)
+        invalid = screen(self.model.n_dof, xi, "xi_hat", t, zeta_prev, delta_hat)
+        if invalid is not None:
+            result = refused_step(self.level_names, self.index, self.model.n_dof, invalid,
+                                  zeta_prev)  # fmt: skip
+        else:
+            result = self._solve(Configuration.of(self.model, xi), t, zeta_prev, delta_hat)
         return result.zeta, result
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> HQPPlan:

@@ -7,6 +7,11 @@ optimum satisfies every row has it as its optimum, so the backend is only
 called where a row binds (``shortcut``). **Weighted mode**: one QP
 ``Σ_k w_k ½‖A_k ζ − b_k‖²``. Infeasible hard constraints are relaxed by the
 smallest slacks first. The derivations are in docs/model.md §8.
+Non-finite data never reaches a status ``optimal``: a row that is not a number
+is never satisfied (the kernels' checks), a level QP with such data is refused
+(``failed: a QP of the step out of range (…)``), task rows that are not
+numbers or a ζ that is not finite are ``failed: …`` — each with the fallback;
+a step refused for its inputs is ``invalid input: …`` (:mod:`.inputs`).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import qpsolvers
 
 from ...exceptions import ParameterError
 from ...qp import QPResult, solve
+from ...qp.checks import INVALID_INPUT, within_range
 from ...qp.daqp_native import solve_daqp
 from .kernels import cascade, n_active, unconstrained
 from .settings import HQPSettings, SolverSettings
@@ -42,7 +48,7 @@ ProblemObserver = Callable[[qpsolvers.Problem, str], None]
 ``"hqp level k polish"`` (the proximal re-solve), ``"hqp weighted"``,
 ``"hqp relaxation"``."""
 
-_STATUS_ORDER = ("optimal", "relaxed", "infeasible", "failed")
+_STATUS_ORDER = ("optimal", "relaxed", "infeasible", "failed", INVALID_INPUT)
 _SLACK_TOL = 1e-9  # slacks below this are not a relaxation
 # A relaxed row gets s(1 + m) + m, m = 1e-4: a minimal relaxation leaves a set of measure
 # zero (one point where rows conflict) that backends report infeasible; this gives it an
@@ -51,24 +57,29 @@ _RELAX_MARGIN = 1e-4
 _SHORTCUT = "unconstrained"  # QPResult.backend when the shortcut answered
 _EMPTY = np.zeros(0)
 _NO_ROWS = np.zeros((0, 0))
+_NON_FINITE_ZETA = "failed: the solution is not finite (or beyond ±1e150)"
+_REFUSED = "failed: a QP of the step out of range"  # its data not numbers (an overflow)
 _DEFAULT_SOLVER = SolverSettings()
 
 
 def _relaxed(
     stack: TaskStack, settings: SolverSettings, observer: ProblemObserver | None = None
-) -> tuple[TaskStack, float, tuple[str, ...]]:
+) -> tuple[TaskStack, float, tuple[str, ...]] | None:
     """The stack with its hard constraints minimally relaxed, the largest slack, the relaxed rows.
 
     The slacks are those of the relaxation QP's ζ, ``s = max(0, C ζ − d)``, so the
     relaxed set contains that ζ whatever the backend's accuracy; should the
     relaxation QP itself fail, ζ = 0 clipped to the box is used (larger slacks,
-    still a feasible relaxed set).
+    still a feasible relaxed set). None when the relaxation QP's data are out
+    of range (rows that are not numbers: no relaxed set to speak of).
     """
     n = stack.n
     problem = build_relaxation(stack)
     if observer is not None:
         observer(problem, "hqp relaxation")
     res = _solve(problem, settings)
+    if res.status.startswith(_REFUSED):
+        return None
     if res.x is not None and np.all(np.isfinite(res.x)):
         x = res.x[:n]
     else:
@@ -100,10 +111,13 @@ class LevelResult(NamedTuple):
         The level's name.
     status
         ``"optimal"``, ``"relaxed"`` (solved on relaxed hard constraints),
-        ``"infeasible"`` or ``"failed: <reason>"``.
+        ``"infeasible"``, ``"failed: <reason>"`` or ``"invalid input:
+        <argument>: …"`` (the step refused before any work, :mod:`.inputs`).
+        ``"optimal"`` and ``"relaxed"`` only for a finite ζ.
     residual
         ``‖A ζ − b‖`` at the step's ζ, in the level's weighted units (m/s,
-        rad/s for the tasks; fractions of the bounds for the effort).
+        rad/s for the tasks; fractions of the bounds for the effort); NaN
+        for a refused step (not computed).
     rank
         Directions this level fixed (0 when the levels above left none).
     dof
@@ -140,7 +154,8 @@ class HQPResult:
     zeta
         The planned velocity ζ_d (6+n,) [m/s, rad/s] (zero on fixed coordinates).
     status
-        The worst level status.
+        The worst level status (order: optimal, relaxed, infeasible,
+        failed, invalid input).
     relaxation
         Largest slack of the hard constraints (0 if none was needed).
     relaxed
@@ -226,9 +241,13 @@ def _solve(problem: qpsolvers.Problem, settings: SolverSettings) -> QPResult:
 
 def _backend(problem: qpsolvers.Problem, settings: SolverSettings) -> QPResult:
     if settings.backend == "daqp" and settings.native:
-        return solve_daqp(problem, settings.tolerance)
-    return solve(problem, settings.backend, tolerance=settings.tolerance,
-                 options=_BACKEND_OPTIONS.get(settings.backend))  # fmt: skip
+        res = solve_daqp(problem, settings.tolerance)
+    else:
+        res = solve(problem, settings.backend, tolerance=settings.tolerance,
+                    options=_BACKEND_OPTIONS.get(settings.backend))  # fmt: skip
+    if res.status.startswith(INVALID_INPUT):  # the step's inputs were valid: an overflow
+        return QPResult(None, f"{_REFUSED} ({res.status})", res.backend, res.solve_time)
+    return res
 
 
 def _touches(problem: qpsolvers.Problem, x: np.ndarray) -> bool:
@@ -275,14 +294,19 @@ def solve_stack(
     else:
         s = settings
     state = _Relaxation(stack, s, observer)
+    L = len(stack.levels)
     # Contradictory bounds: no backend is asked before relaxing.
     if (stack.lb > stack.ub).any() and not state.relax():
-        L = len(stack.levels)
         return _report(stack, fallback, [state.failure] * L, [0] * L, [0] * L, [0.0] * L,
                        state, 0.0, solved=False)  # fmt: skip
-    if s.mode == "weighted":
-        return _solve_weighted(state, fallback)
-    return _solve_strict(state, fallback)
+    try:
+        if s.mode == "weighted":
+            return _solve_weighted(state, fallback)
+        return _solve_strict(state, fallback)
+    except np.linalg.LinAlgError as exc:  # the kernels' SVD on task rows that are not numbers
+        status = f"failed: {exc} (task rows)"
+        return _report(stack, fallback, [status] * L, [0] * L, [0] * L, [0.0] * L, state,
+                       0.0, solved=False)  # fmt: skip
 
 
 class _Relaxation:
@@ -309,7 +333,10 @@ class _Relaxation:
         self.tried = True
         if not self.settings.relax:
             return False
-        self.work, self.slack, self.rows = _relaxed(self.stack, self.settings, self.observer)
+        relaxed = _relaxed(self.stack, self.settings, self.observer)
+        if relaxed is None:
+            return False
+        self.work, self.slack, self.rows = relaxed
         self.relaxed = True
         return True
 
@@ -337,7 +364,7 @@ def _solve_weighted(state: _Relaxation, fallback: np.ndarray | None) -> HQPResul
     x = res.x if found else fallback
     return _report(state.work, x, [status] * L, [state.stack.n] + [0] * (L - 1),
                    [state.stack.n] * L, [solve_time] + [0.0] * (L - 1), state, solve_time,
-                   solved=found)  # fmt: skip
+                   solved=found, fallback=fallback)  # fmt: skip
 
 
 def _solve_strict(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
@@ -364,7 +391,8 @@ def _solve_strict(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
         ranks[:first] = r[:first].tolist()
         dofs[:first] = d[:first].tolist()
         if first == L:
-            return _report(stack, o, statuses, ranks, dofs, times, state, 0.0, solved=True)
+            return _report(stack, o, statuses, ranks, dofs, times, state, 0.0, solved=True,
+                           fallback=fallback)  # fmt: skip
         if first > 0:
             origin, basis, solved = o, z, True
     for k in range(first, L):
@@ -404,7 +432,7 @@ def _solve_strict(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
         else:  # reported; the levels below keep this level's freedom
             statuses[k] = res.status
     return _report(state.work, origin if solved else fallback, statuses, ranks, dofs,
-                   times, state, sum(times), solved=solved)  # fmt: skip
+                   times, state, sum(times), solved=solved, fallback=fallback)  # fmt: skip
 
 
 def _report(
@@ -417,11 +445,17 @@ def _report(
     state: _Relaxation,
     solve_time: float,
     solved: bool,
+    fallback: np.ndarray | None = None,
 ) -> HQPResult:
+    if solved and x is not None and not within_range(x):  # NaN, ±inf (or beyond ±1e150)
+        statuses, x, solved = [_NON_FINITE_ZETA] * len(statuses), fallback, False
     if x is None:
         x = np.zeros(stack.n)
-    if not solved:  # a fallback: keep it inside the box at least
-        x = np.clip(x, np.minimum(stack.lb, stack.ub), stack.ub)
+    if not solved:  # a fallback: finite, and inside the box at least (if it is one)
+        if not within_range(x):
+            x = np.zeros(stack.n)
+        clipped = np.clip(x, np.minimum(stack.lb, stack.ub), stack.ub)
+        x = clipped if within_range(clipped) else x
     first = statuses[0]
     uniform = all(st == first for st in statuses)
     return HQPResult(
