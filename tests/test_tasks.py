@@ -42,23 +42,79 @@ def test_the_default_objective_is_the_jacobian_and_the_target(model, rng):
             np.testing.assert_array_equal(obj.b, task.compute_target(step.conf, step.t, step.dt))
 
 
-def test_a_task_weight_scales_its_rows_and_is_validated(model, rng):
+def test_a_task_weight_is_validated_where_it_is_set(model):
     t = tasks(model)
-    step = random_step(model, rng)
-    plain = t.primary.compute_qp_objective(step)
-    t.primary.set_weight(3.0)
-    scaled = t.primary.compute_qp_objective(step)
-    np.testing.assert_allclose(scaled.A, 3.0 * plain.A, rtol=1e-15)
-    np.testing.assert_allclose(scaled.b, 3.0 * plain.b, rtol=1e-15)
-    w = np.arange(1.0, 7.0)
-    t.primary.set_weight(w)
-    rows = t.primary.compute_qp_objective(step)
-    np.testing.assert_allclose(rows.A, w[:, None] * plain.A, rtol=1e-15)
-    with pytest.raises(uvms_opt.ParameterError, match=r"end_effector\.weight"):
-        t.primary.set_weight(-1.0)
-    t.primary.set_weight(np.ones(3))
-    with pytest.raises(uvms_opt.DimensionError, match=r"end_effector\.weight"):
-        t.primary.compute_qp_objective(step)
+    for bad in (-1.0, 0.0, float("nan"), np.inf, "x", np.ones((2, 2)), []):
+        with pytest.raises(uvms_opt.ParameterError, match=r"^end_effector\.weight: expected"):
+            t.primary.set_weight(bad)
+        with pytest.raises(uvms_opt.ParameterError, match=r"^end_effector\.weight: expected"):
+            t.primary.weight = bad
+    t.primary.weight = 2
+    assert t.primary.weight == 2.0 and isinstance(t.primary.weight, float)
+    t.primary.set_weight([1.0, 2.0])
+    assert isinstance(t.primary.weight, np.ndarray) and not t.primary.weight.flags.writeable
+    t.primary.weight = None
+    assert t.primary.weight is None
+
+
+def test_objectives_are_unweighted_and_the_stack_weighs_every_task_once(model, rng):
+    """Shipped and user tasks alike: level rows = diag(w) (A, b) of the unweighted objective."""
+    from uvms_opt.planning import HierarchicalPlanner
+    from uvms_opt.planning.tasks import Configuration
+
+    shipped = build_hqp_planner(model, PlannerConfig.from_scenario(load_scenario("line")))
+    (ee,), (coord,), (reg,) = shipped.levels
+    a_mine, b_mine = rng.normal(size=(2, 9)), rng.normal(size=2)
+    mine = _Fixed("mine", a_mine, b_mine)
+    planner = HierarchicalPlanner(model, [[ee], [coord, mine], [reg]], shipped.limits)
+    conf = Configuration.of(model, model.initial_state()[0] + rng.normal(0.0, 0.05, 9))
+    v = planner.index
+    plain = planner.build_stack(conf, 1.0)
+    step = planner.step_context(conf, 1.0)
+    np.testing.assert_array_equal(ee.compute_qp_objective(step).A[:, v], plain.levels[0].A)
+    w_ee, w_mine, w_reg = np.arange(1.0, 7.0), 10.0, 3.0
+    try:
+        ee.set_weight(w_ee)
+        mine.weight = w_mine
+        reg.set_weight(w_reg)
+        obj = ee.compute_qp_objective(planner.step_context(conf, 1.0))
+        np.testing.assert_array_equal(obj.A[:, v], plain.levels[0].A)  # unweighted
+        stack = planner.build_stack(conf, 1.0)
+    finally:
+        ee.set_weight(None)
+        reg.set_weight(None)
+    np.testing.assert_array_equal(stack.levels[0].A, w_ee[:, None] * plain.levels[0].A)
+    np.testing.assert_array_equal(stack.levels[0].b, w_ee * plain.levels[0].b)
+    np.testing.assert_array_equal(stack.levels[1].A[:5], plain.levels[1].A[:5])
+    np.testing.assert_array_equal(stack.levels[1].A[5:], w_mine * a_mine[:, v])
+    np.testing.assert_array_equal(stack.levels[1].b[5:], w_mine * b_mine)
+    np.testing.assert_array_equal(stack.levels[2].A, w_reg * plain.levels[2].A)
+    mine.weight = np.ones(3)  # k = 2 rows
+    with pytest.raises(uvms_opt.DimensionError,
+                       match=r"^levels\[1\]\[1\] \(_Fixed\)\.weight: expected shape \(2,\)"):
+        planner.build_stack(conf, 1.0)
+
+
+def test_a_weight_changes_the_plan_of_a_user_task(model):
+    """Two user tasks pull u to ±0.05 m/s at the top: the weight decides between them.
+
+    Without limits the top level is a plain least squares: u = (0.05 − w² 0.05) / (1 + w²).
+    """
+    from uvms_opt.planning import HierarchicalPlanner
+
+    shipped = build_hqp_planner(model, PlannerConfig.from_scenario(load_scenario("line")))
+    a = np.zeros((1, 9))
+    a[0, 0] = 1.0
+    for w, u in ((None, 0.0), (1.0, 0.0), (4.0, (0.05 - 16.0 * 0.05) / 17.0)):
+        pull, push = _Fixed("pull", a, np.array([0.05])), _Fixed("push", a, np.array([-0.05]))
+        push.weight = w
+        planner = HierarchicalPlanner(model, [[pull, push], *shipped.levels])
+        plan = planner.run(duration=0.2)
+        np.testing.assert_allclose(plan.zeta[1:, 0], u, atol=1e-12)
+    bad = type("Bad", (QPTask,), {"name": "bad", "weight": float("nan"),
+                                  "compute_qp_objective": lambda self, s: Objective(a, a[0, :1])})
+    with pytest.raises(uvms_opt.ParameterError, match=r"^levels\[1\]\[0\] \(Bad\)\.weight"):
+        HierarchicalPlanner(model, [shipped.levels[0], [bad()]])
 
 
 def test_the_step_computes_dynamics_once_and_the_force_map_is_the_allocated_force(model, rng):
@@ -225,6 +281,7 @@ def test_tasks_of_one_level_stack_their_rows(model, rng):
     np.testing.assert_array_equal(level.A[5:], a[:, v])
     np.testing.assert_array_equal(level.b[5:], b)
     np.testing.assert_array_equal(level.A[:5], coord[0].compute_jacobian(conf)[:, v])
-    with pytest.raises(uvms_opt.DimensionError, match="extra objective"):
+    with pytest.raises(uvms_opt.DimensionError,
+                       match=r"^levels\[1\]\[0\] \(_Fixed\)\.compute_qp_objective\(\)\.A "):
         bad = _Fixed("extra", np.ones((2, 4)), b)
         HierarchicalPlanner(model, [ee, [bad], reg]).build_stack(conf, 1.0)

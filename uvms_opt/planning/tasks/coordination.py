@@ -189,7 +189,7 @@ class ClosedFormCoordinationTask(QPTask):
         r_q = self.metric.factor(v)
         b = r_q @ zeta_s
         if self.self_motion is None:
-            return self.weighted(r_q, b, on_variables=True)
+            return Objective(r_q, b, True)
         sqrt_alpha = np.sqrt(float(self.self_motion.schedule(step.t)))
         a = self.metric.damped(v, self.self_motion.K_zeta, sqrt_alpha)
-        return self.weighted(a, np.concatenate((b, np.zeros(v.shape[0]))), on_variables=True)
+        return Objective(a, np.concatenate((b, np.zeros(v.shape[0]))), True)

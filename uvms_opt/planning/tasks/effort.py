@@ -28,4 +28,4 @@ class EffortTask(QPTask):
     def compute_qp_objective(self, step: StepContext) -> Objective:
         """``A = E`` (5+n, n_v) on the variables, ``b = −e`` (5+n,)."""
         f = step.forces()
-        return self.weighted(f.E, -f.e, on_variables=True)
+        return Objective(f.E, -f.e, True)

@@ -74,4 +74,4 @@ class EffortGradientTask(QPTask):
         xi, dh, v = step.xi, step.delta_hat, step.variables
         _, grad = forward_jacobian(lambda x: np.array([self.static_effort(x, dh)]), xi)
         g_zeta = state_transform_inverse(xi).T @ grad[0]  # ċ = ∇cᵀ J_ξ^{-1} ζ
-        return self.weighted(np.eye(v.shape[0]), -self.gain * g_zeta[v], on_variables=True)
+        return Objective(np.eye(v.shape[0]), -self.gain * g_zeta[v], True)

@@ -148,4 +148,4 @@ class HoldingTask(QPTask):
         if self.damping > 0.0:
             a_h = np.concatenate((a_h, self.damping * s1 * np.eye(v.shape[0])))
             b_h = np.concatenate((b_h, np.zeros(v.shape[0])))
-        return self.weighted(a_h, b_h, on_variables=True)
+        return Objective(a_h, b_h, True)

@@ -129,6 +129,4 @@ class RegularizationTask(QPTask):
             f = step.forces()
             a = np.concatenate((a, w * f.E))
             b = np.concatenate((b, -w * f.e))
-        if self.weight is None:
-            return Objective(a, b, True)
-        return self.weighted(a, b, on_variables=True)
+        return Objective(a, b, True)

@@ -31,4 +31,4 @@ class RollTask(QPTask):
         """``A = e_pᵀ`` (1, 6+n), ``b = 0``."""
         a = np.zeros((1, step.size))
         a[0, _ROLL_RATE] = 1.0
-        return self.weighted(a, np.zeros(1))
+        return Objective(a, np.zeros(1))

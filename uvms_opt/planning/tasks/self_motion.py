@@ -56,4 +56,4 @@ class SelfMotionTask(QPTask):
     def compute_qp_objective(self, step: StepContext) -> Objective:
         """``A = √α(t) diag(K_ζ^{1/2})`` (6+n, 6+n), ``b = 0``."""
         a = np.diag(self.sqrt_alpha(step.t) * np.sqrt(self.K_zeta))
-        return self.weighted(a, np.zeros(a.shape[0]))
+        return Objective(a, np.zeros(a.shape[0]))

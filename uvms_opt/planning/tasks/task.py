@@ -22,7 +22,7 @@ from ...model.uvms import UVMSModel
 if TYPE_CHECKING:
     from .step import StepContext
 
-__all__ = ["Configuration", "Objective", "QPTask", "Task"]
+__all__ = ["Configuration", "Objective", "QPTask", "Task", "apply_weight", "check_weight"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,13 +76,61 @@ class Objective(NamedTuple):
     on_variables: bool = False
 
 
-def _weights(weight: object, name: str) -> np.ndarray | float | None:
+def check_weight(weight: object, field: str) -> np.ndarray | float | None:
+    """A task weight, validated: None, a finite scalar > 0 or a vector (k,) of them.
+
+    Parameters
+    ----------
+    weight
+        The value to check.
+    field
+        The name errors give it (e.g. ``"end_effector.weight"``).
+
+    Returns
+    -------
+    numpy.ndarray or float or None
+        A float, a read-only float vector (k,), or None.
+
+    Raises
+    ------
+    ParameterError
+        Not a number, not finite, not > 0, or more than one dimension.
+    """
     if weight is None:
         return None
-    w = np.asarray(weight, dtype=float)
-    if w.ndim > 1 or not np.all(np.isfinite(w)) or np.any(w < 0.0):
-        raise ParameterError(f"{name}.weight", "expected None, a number >= 0 or a vector of them")
-    return float(w) if w.ndim == 0 else w
+    try:
+        w = np.array(weight, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            field, f"expected None, a number > 0 or a vector (k,) of them, got {weight!r}"
+        ) from None
+    if w.ndim > 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+        raise ParameterError(field, "expected None, a finite number > 0 or a vector (k,) of "
+                                    f"them, got {weight!r}")  # fmt: skip
+    if w.ndim == 0:
+        return float(w)
+    w.setflags(write=False)
+    return w
+
+
+def apply_weight(
+    weight: np.ndarray | float, A: np.ndarray, b: np.ndarray, field: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(diag(w) A, diag(w) b)`` for a checked weight (:func:`check_weight`).
+
+    The planner applies every task's weight here, once (the tasks return
+    unweighted objectives).
+
+    Raises
+    ------
+    DimensionError
+        A vector weight whose length is not the number of rows k of ``b``.
+    """
+    if isinstance(weight, np.ndarray):
+        if weight.shape != b.shape:
+            raise DimensionError(field, b.shape, weight.shape)
+        return weight[:, None] * A, weight * b
+    return weight * A, weight * b
 
 
 class QPTask(ABC):
@@ -98,12 +146,23 @@ class QPTask(ABC):
     name
         The level's name in results when the task is alone in its level.
     weight
-        None, a scalar or a vector (k,) of row weights ``w``: the objective
-        becomes ``½‖diag(w)(A ζ − b)‖²``.
+        None, a scalar or a vector (k,) of row weights ``w`` (finite, > 0):
+        the planner makes the objective ``½‖diag(w)(A ζ − b)‖²``, for every
+        task alike (:func:`apply_weight`); :meth:`compute_qp_objective`
+        returns it unweighted.
     """
 
     name: str = "task"
-    weight: np.ndarray | float | None = None
+    _weight: np.ndarray | float | None = None
+
+    @property
+    def weight(self) -> np.ndarray | float | None:
+        """Row weights: None, a scalar > 0 or a vector (k,); validated when set."""
+        return self._weight
+
+    @weight.setter
+    def weight(self, value: object) -> None:
+        self._weight = check_weight(value, f"{self.name}.weight")
 
     @abstractmethod
     def compute_qp_objective(self, step: StepContext) -> Objective:
@@ -119,23 +178,13 @@ class QPTask(ABC):
         -------
         Objective
             ``A`` (k, 6+n) over the whole ζ (or (k, n_v) over the variables,
-            flagged ``on_variables``), ``b`` (k,), already weighted.
+            flagged ``on_variables``), ``b`` (k,), unweighted: the planner
+            applies :attr:`weight`.
         """
 
-    def weighted(self, A: np.ndarray, b: np.ndarray, on_variables: bool = False) -> Objective:
-        """``Objective(diag(w) A, diag(w) b)`` for the task's ``weight`` (as is if None)."""
-        w = self.weight
-        if w is None:
-            return Objective(A, b, on_variables)
-        if isinstance(w, np.ndarray):
-            if w.shape != b.shape:
-                raise DimensionError(f"{self.name}.weight", b.shape, w.shape)
-            return Objective(w[:, None] * A, w * b, on_variables)
-        return Objective(w * A, w * b, on_variables)
-
     def set_weight(self, weight: object) -> None:
-        """Set :attr:`weight` (None, a number >= 0 or a vector (k,) of them)."""
-        self.weight = _weights(weight, self.name)
+        """Set :attr:`weight` (None, a finite number > 0 or a vector (k,) of them)."""
+        self.weight = weight
 
 
 class Task(QPTask):
@@ -143,7 +192,7 @@ class Task(QPTask):
 
     The closed-form resolvers use :meth:`compute_jacobian` and
     :meth:`compute_target`; the hierarchical QP uses :meth:`compute_qp_objective`,
-    by default ``A = J``, ``b = compute_target(conf, t, Δt)`` (times the weight).
+    by default ``A = J``, ``b = compute_target(conf, t, Δt)``.
 
     Attributes
     ----------
@@ -176,13 +225,46 @@ class Task(QPTask):
         """
 
     def compute_target(self, conf: Configuration, t: float, dt: float = 0.0) -> np.ndarray:
-        """Target velocity v = feedforward − K e, shape (k,)."""
-        return self.compute_feedforward(t, dt) - self.gain * self.compute_error(conf, t)
+        """Target velocity v = feedforward − K e, shape (k,).
+
+        Raises
+        ------
+        DimensionError, ParameterError
+            ``gain``, :meth:`compute_error` or :meth:`compute_feedforward` not
+            of one shape (k,).
+        """
+        ff = self.compute_feedforward(t, dt)
+        e = self.compute_error(conf, t)
+        gain = self.gain
+        try:
+            if ff.shape == e.shape == gain.shape:
+                return ff - gain * e
+        except AttributeError:
+            pass
+        raise target_error(self, ff, e)
 
     def compute_qp_objective(self, step: StepContext) -> Objective:
-        """``A = J``, ``b = compute_target(conf, t, Δt)`` (times the weight)."""
+        """``A = J``, ``b = compute_target(conf, t, Δt)``."""
         conf = step.conf
-        jacobian, target = self.compute_jacobian(conf), self.compute_target(conf, step.t, step.dt)
-        if self.weight is None:
-            return Objective(jacobian, target)
-        return self.weighted(jacobian, target)
+        return Objective(self.compute_jacobian(conf), self.compute_target(conf, step.t, step.dt))
+
+
+def _shape(value: object) -> str:
+    """What a returned value is, for an error message."""
+    if isinstance(value, np.ndarray):
+        return f"shape {value.shape}"
+    return f"a {type(value).__name__}"
+
+
+def target_error(task: Task, ff: object, e: object, where: str = "") -> ParameterError:
+    """The error naming which of gain, error, feedforward is not (k,)."""
+    name = where or type(task).__name__
+    gain = getattr(task, "gain", None)
+    if not isinstance(gain, np.ndarray) or gain.ndim != 1:
+        return ParameterError(f"{name}.gain", f"expected an array (k,), got {_shape(gain)}")
+    k = gain.shape[0]
+    for method, value in (("compute_error", e), ("compute_feedforward", ff)):
+        if not isinstance(value, np.ndarray) or value.shape != (k,):
+            return ParameterError(f"{name}.{method}", f"expected an array of shape ({k},) like "
+                                                      f"gain, got {_shape(value)}")  # fmt: skip
+    return ParameterError(f"{name}.compute_target", "could not compute feedforward − K e")
