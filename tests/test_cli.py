@@ -341,3 +341,67 @@ def test_an_unwritable_out_in_a_fresh_process(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("uvms-opt: error: out: "), lines
     assert "cannot be written" in lines[0] and not proc.stdout
+
+
+@pytest.mark.parametrize("methods", ["", ",", " , "])
+def test_compare_with_no_methods_is_a_one_line_error(tmp_path, capsys, methods):
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "uvms_opt.cli", "compare", "--scenario", "line",
+         "--methods", methods, "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2 and not out.exists()
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "methods: expected one or more" in lines[0]
+
+
+def test_simulate_a_record_of_a_hand_built_planner_says_it_was_an_object(tmp_path, capsys):
+    from uvms_opt.planning import build_hqp_planner
+    from uvms_opt.sim import load, nominal_model, simulate
+    from uvms_opt.sim.storage import save_run
+
+    sc = load("line", {"duration": 0.1})
+    result = simulate(sc, build_hqp_planner(nominal_model(sc), sc.planner, sc.hqp))
+    _, record = save_run(result, tmp_path / "runs")
+    out = tmp_path / "again"
+    assert main(["simulate", "--scenario", str(record), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "planner: the recorded run's planner 'HierarchicalPlanner'" in err[0]
+    assert "an object built in Python" in err[0] and "simulate(load(record)" in err[0]
+    assert not out.exists()
+    # naming a planner repeats the rest of the record with it
+    assert main(["simulate", "--scenario", str(record), "--planner", "c1", "--out", str(out)]) == 0
+
+
+@pytest.mark.parametrize(
+    ("command", "words"),
+    [
+        (["model"], "thruster matrix B_v"),
+        (["bench", "solvers"], "solve each with every installed backend"),
+        (["bench", "step"], "Time one control step of each component"),
+        (["bench", "sim"], "proposed_c1, hinf_ekf_c1, proposed_c2, idc_c1, proposed_pinv"),
+    ],
+)
+def test_every_subcommand_help_has_a_description(capsys, command, words):
+    with pytest.raises(SystemExit):
+        main([*command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert words in text and text.index(words) < text.index("options:")  # the description
+
+
+def test_plan_help_says_what_hqp_plans_from_in_both_commands(capsys):
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "plans offline" not in text and "planned online" not in text
+    assert "hqp plans a step per period from its own planned state" in text
+    assert "a step per period, from its own plan" in text  # the registry's line
+
+
+def test_report_prints_the_absolute_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["report", "stability", "--scenario", "line", "--points", "2", "--duration", "1",
+            "--out", "rel"]  # fmt: skip
+    assert main(args) == 0
+    assert f"wrote 5 files into {tmp_path.resolve() / 'rel'} (" in capsys.readouterr().out

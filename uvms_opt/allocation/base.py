@@ -20,15 +20,44 @@ What a loop must respect (:meth:`uvms_opt.sim.Method.run` does):
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from numbers import Real
 
 import numpy as np
 
-from ..exceptions import DimensionError
+from ..exceptions import ArgumentTypeError, DimensionError, ParameterError
 from ..model.thrusters import ThrusterModel
 
-__all__ = ["AllocationResult", "Allocator"]
+__all__ = ["AllocationResult", "Allocator", "check_time"]
+
+
+def check_time(t: object, finite: bool = True) -> float | None:
+    """``t`` [s] as a float (None stays None), checked before an allocator uses it.
+
+    ``finite=False`` admits ±∞ (``t = ∞``: every fault that ever starts).
+
+    Raises
+    ------
+    ArgumentTypeError
+        Field ``t``: not a real number (a ``TypeError`` too).
+    ParameterError
+        Field ``t``: NaN (a fault's start cannot be compared with it) or,
+        with ``finite``, infinite.
+    """
+    if t is None:
+        return None
+    if type(t) is float and t - t == 0.0:  # the loop's case: finite, no ABC check
+        return t
+    if isinstance(t, bool) or not isinstance(t, Real):
+        raise ArgumentTypeError(
+            "t", f"expected the period's start time [s], a finite number, got {t!r:.40}"
+        )
+    value = float(t)
+    if math.isnan(value) or (finite and math.isinf(value)):
+        raise ParameterError("t", f"expected a finite time [s], got {value}")
+    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,13 +110,15 @@ class Allocator(ABC):
 
         ``t`` is needed by an allocator whose result depends on time (faults
         with a start time: :class:`~uvms_opt.exceptions.ParameterError`
-        without it); a loop always passes it (module docstring).
+        without it); a loop always passes it (module docstring). A ``t`` that
+        is not a finite number raises (field ``t``, :func:`check_time`).
         """
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget any state kept between calls (warm starts, previous command)."""
 
-    def _check(self, u_c: np.ndarray) -> np.ndarray:
+    def _check(self, u_c: np.ndarray, t: object = None) -> np.ndarray:
+        check_time(t)
         a = np.asarray(u_c, dtype=float)
         m = self.thrusters.B.shape[0]
         if a.shape != (m,):

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import ParameterError
+from .base import check_time
 
 __all__ = ["Fault", "FaultMask"]
 
@@ -60,6 +61,7 @@ class Fault:
         ``t=None`` is allowed for a fault that is always active only; a timed
         fault raises :class:`~uvms_opt.exceptions.ParameterError` (field ``t``).
         """
+        t = check_time(t, finite=False)
         if t is None:
             if self.timed:
                 raise ParameterError(

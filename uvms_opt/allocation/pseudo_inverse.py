@@ -34,7 +34,7 @@ class PseudoInverseAllocator(Allocator):
         self._ones = np.ones(thrusters.n_inputs)
 
     def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:  # noqa: D102
-        u = self._check(u_c)
+        u = self._check(u_c, t)
         th = self.thrusters
         raw = th.B_pinv @ u
         f_td = np.clip(raw, th.lower, th.upper)

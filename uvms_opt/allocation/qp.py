@@ -426,7 +426,7 @@ class QPAllocator(Allocator):
             command ``clip(B⁺u_c)``, or ``"invalid input: u_c: …"`` with the
             command zero clipped to the box (see the class notes).
         """
-        u = self._check(u_c)
+        u = self._check(u_c, t)
         lb, ub, bad = self._box(t)
         if not float(u @ u) <= _MAX_SQUARED:  # NaN, inf, or |u_c| > MAX_ENTRY
             return self._fallback(u, lb, ub, _invalid_command(u), zero=True)

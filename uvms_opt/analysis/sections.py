@@ -34,7 +34,13 @@ def _ratio_text(k2: np.ndarray, stiffness: np.ndarray) -> str:
     zeta = k2 / (2.0 * np.sqrt(stiffness))
     if np.ptp(k2) == 0.0 and np.ptp(stiffness) == 0.0:
         return f"{k2.flat[0]:g}/(2√{stiffness.flat[0]:g}) = {zeta.flat[0]:.3f}"
-    return f"{zeta.min():.3f}–{zeta.max():.3f}"
+    return _span(zeta)
+
+
+def _span(values: np.ndarray) -> str:
+    """``"a–b"`` of the least and largest value (3 decimals), one value if they print alike."""
+    low, high = f"{values.min():.3f}", f"{values.max():.3f}"
+    return low if low == high else f"{low}–{high}"
 
 
 def damping_ratios(gains: TrackingGains) -> dict[str, Any]:
@@ -67,7 +73,7 @@ def damping_ratios(gains: TrackingGains) -> dict[str, Any]:
     if np.allclose(z0, 1.0, rtol=1e-12, atol=0.0):
         others = "the others stay critically damped"
     else:
-        others = f"the others keep k1 at k2 (ζ = k2/(2√k1) = {z0.min():.3f}–{z0.max():.3f})"
+        others = f"the others keep k1 at k2 (ζ = k2/(2√k1) = {_span(z0)})"
     if gains.ee_scaling == "operational":
         out["text"] = (
             "With the operational K_E the end-effector directions get k1 + k_E at the damping "

@@ -22,7 +22,7 @@ from typing import Any
 
 from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ..outputs import OutputFolder
-from .common import EXIT_STATUS_HELP, output_folder, progress_line
+from .common import EXIT_STATUS_HELP, SIM_METHODS_HELP, HelpFormatter, output_folder, progress_line
 
 __all__ = ["STEP_TARGETS_US", "add_parser", "run"]
 
@@ -47,12 +47,20 @@ def add_parser(sub: Any) -> None:
         epilog=EXIT_STATUS_HELP,
     )  # fmt: skip
     bsub = p.add_subparsers(dest="bench", metavar="BENCH", required=True)
-    for name, text in (
-        ("solvers", "record the library's QPs in closed loop and solve them with every backend"),
-        ("step", "latency of one control step by component"),
-        ("sim", "real-time factor of each method of `uvms-opt compare`"),
-    ):
-        b = bsub.add_parser(name, help=text, epilog=EXIT_STATUS_HELP)
+    for name, text, description in (
+        ("solvers", "record the library's QPs in closed loop and solve them with every backend",
+         "Record the QPs the online HQP planner and the QP allocator build in closed-loop\n"
+         "runs, solve each with every installed backend, and write solvers.json, .md, .png."),
+        ("step", "latency of one control step by component",
+         "Time one control step of each component (model, planners, controllers, EKF,\n"
+         "allocators) against its target; write step.json and step.md."),
+        ("sim", "real-time factor of each method of `uvms-opt compare`",
+         "The real-time factor (simulated over wall-clock time) of whole runs of\n"
+         f"{SIM_METHODS_HELP}\n"
+         "(--quick: proposed_c1, proposed_hqp_qp, one run each); write sim.json, sim.md."),
+    ):  # fmt: skip
+        b = bsub.add_parser(name, help=text, description=description, epilog=EXIT_STATUS_HELP,
+                            formatter_class=HelpFormatter)  # fmt: skip
         b.add_argument(
             "--out", required=True, metavar="DIR",
             help="output folder, written as one set (replaced whole when complete): "
@@ -196,9 +204,14 @@ def _solvers(args: argparse.Namespace, out: OutputFolder) -> int:
         lines += [f"## {g}", "", _TABLE_HEAD, "|---|---|---|---|---|---|---|---|---|---|"]
         lines += [_row(s) for s in rows]
         lines.append("")
+    binds = (
+        f"on the {len(binding)} problems where a constraint binds: {_best(best_binding)}"
+        if active
+        else "no problem had a binding constraint"
+    )
     lines += [
-        f"Fastest backend with every problem solved to 1e-6·(1+‖x_ref‖∞): **{best}** "
-        f"(on the problems where a constraint binds: **{best_binding}**). "
+        f"Fastest backend with every problem solved to 1e-6·(1+‖x_ref‖∞): {_best(best)} "
+        f"({binds}). "
         f"The library's default: `{DEFAULT_BACKEND}` (HQP planner: `daqp-native`; "
         f"allocator: a reused `daqp.Model`).",
         "",
@@ -209,6 +222,11 @@ def _solvers(args: argparse.Namespace, out: OutputFolder) -> int:
     atomic_write_bytes(out.path("solvers.png"), _solvers_png(groups["all"]))
     print("\n".join(lines[-20:]))
     return 0
+
+
+def _best(backend: str | None) -> str:
+    """The fastest accurate backend in bold, or why there is none."""
+    return f"**{backend}**" if backend is not None else "none (no backend solved every one)"
 
 
 _TABLE_HEAD = (

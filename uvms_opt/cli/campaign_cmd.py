@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         ex.close()
     print(
         f"{len(res.rows)} runs ({res.n_run} run now, {res.n_skipped} found done), "
-        f"{res.n_failed} failed; wrote {out}/table.parquet, summary.json, summary.md, figures/"
+        f"{res.n_failed} failed; wrote {out.resolve()}/table.parquet, summary.json, summary.md, "
+        "figures/"
     )
     return 1 if res.n_failed else 0

@@ -23,6 +23,7 @@ __all__ = [
     "PAPER_METHODS_HELP",
     "PLANNERS_HELP",
     "REGISTRIES_HELP",
+    "SIM_METHODS_HELP",
     "TRAJECTORIES_HELP",
     "HelpFormatter",
     "output_folder",
@@ -36,6 +37,8 @@ PLANNERS_HELP = "{planners}"
 """Placeholder for the planners alone."""
 PAPER_METHODS_HELP = "{paper_methods}"
 """Placeholder for ``uvms-opt compare``'s default methods."""
+SIM_METHODS_HELP = "{sim_methods}"
+"""Placeholder for ``uvms-opt bench sim``'s methods."""
 TRAJECTORIES_HELP = "{trajectories}"
 """Placeholder for the trajectory kinds a scenario's ``[trajectory] kind`` may name."""
 
@@ -110,11 +113,18 @@ def _paper_methods_help() -> str:
     return ",".join(PAPER_METHODS)
 
 
+def _sim_methods_help() -> str:
+    from ..bench.components import SIM_METHODS
+
+    return ", ".join(SIM_METHODS)
+
+
 _LAZY = {
     REGISTRIES_HELP: registries_help,
     PLANNERS_HELP: _planners_help,
     PAPER_METHODS_HELP: _paper_methods_help,
     TRAJECTORIES_HELP: _trajectories_help,
+    SIM_METHODS_HELP: _sim_methods_help,
 }
 
 
@@ -122,7 +132,8 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the description's and epilog's lines; fills the placeholders when help is printed.
 
     The placeholders (:data:`REGISTRIES_HELP`, :data:`PLANNERS_HELP`,
-    :data:`PAPER_METHODS_HELP`, :data:`TRAJECTORIES_HELP`) import the
+    :data:`PAPER_METHODS_HELP`, :data:`TRAJECTORIES_HELP`,
+    :data:`SIM_METHODS_HELP`) import the
     registries only then, so that a
     command that fails on its arguments does not pay for them.
     """

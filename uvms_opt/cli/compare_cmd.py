@@ -66,6 +66,12 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load(n) for n in names]  # validated before anything runs or is written
     text = args.methods if args.methods is not None else ",".join(PAPER_METHODS)
     methods = [m.strip() for m in text.split(",") if m.strip()]
+    if not methods:
+        from ..exceptions import ParameterError
+
+        raise ParameterError(
+            "methods", f"expected one or more comma-separated method names, got {text!r}"
+        )
     for m in methods:
         parse_method(m)
     out.expect(f"{s.name}_{k}.png" for s in scenarios for k in _KINDS)

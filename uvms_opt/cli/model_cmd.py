@@ -9,13 +9,21 @@ from typing import Any
 import numpy as np
 
 from ..model import load_model
+from .common import HelpFormatter
 
 __all__ = ["add_parser", "model_summary", "run"]
 
 
 def add_parser(sub: Any) -> None:
     """Register the subcommand."""
-    p = sub.add_parser("model", help="summarize the UVMS model (masses, balance, thrusters)")
+    p = sub.add_parser(
+        "model", help="summarize the UVMS model (masses, balance, thrusters)",
+        description="Print the UVMS's coordinates, masses, weight against buoyancy, the\n"
+        "thruster matrix B_v and its pseudo-inverse, the initial joint angles and\n"
+        "end-effector position, and the static force n(xi0, 0), of the paper's\n"
+        "parameters or of --params.",
+        formatter_class=HelpFormatter,
+    )  # fmt: skip
     p.add_argument("--params", metavar="FILE", help="parameter TOML (default: the paper's UVMS)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=run)

@@ -93,5 +93,5 @@ def run(args: argparse.Namespace) -> int:
     for key, value in s.items():
         if not isinstance(value, dict):
             print(f"  {key}: {value:.6g}" if isinstance(value, float) else f"  {key}: {value}")
-    print(f"wrote {len(paths)} files into {args.out} (report.html, report.md, report.json)")
+    print(f"wrote {len(paths)} files into {out.target} (report.html, report.md, report.json)")
     return 0

@@ -64,17 +64,27 @@ def run(args: argparse.Namespace) -> int:
     """Simulate, then write ``<scenario>_<method>.parquet`` and ``.json`` into ``--out``."""
     out = output_folder(args.out, command=args.command_line)  # before anything is computed
     from ..control.config import CONTROLLERS
+    from ..exceptions import ParameterError
     from ..sim import ALLOCATORS, ESTIMATORS, PLANNERS, build_method, load, method_name, metrics
     from ..sim.storage import run_files, save_run
 
     scenario = load(args.scenario)  # validated before anything is written
     saved = _saved_components(args.scenario)
-    parts = {
-        "planner": PLANNERS.check(args.planner or saved.get("planner", "c1")),
-        "controller": CONTROLLERS.check(args.controller or saved.get("controller", "proposed")),
-        "allocator": ALLOCATORS.check(args.allocator or saved.get("allocator", "pinv")),
-        "estimator": ESTIMATORS.check(args.estimator or saved.get("estimator", "ekf")),
-    }
+    given = {"planner": args.planner, "controller": args.controller,
+             "allocator": args.allocator, "estimator": args.estimator}  # fmt: skip
+    defaults = {"planner": "c1", "controller": "proposed", "allocator": "pinv", "estimator": "ekf"}
+    registries: dict[str, Any] = {"planner": PLANNERS, "controller": CONTROLLERS,
+                                  "allocator": ALLOCATORS, "estimator": ESTIMATORS}  # fmt: skip
+    parts = {}
+    for kind, registry in registries.items():
+        if given[kind] is None and kind in saved and saved[kind] not in registry:
+            raise ParameterError(
+                kind, f"the recorded run's {kind} {saved[kind]!r} was an object built in "
+                f"Python, which a record cannot hold: repeat it from Python with "
+                f"simulate(load(record), {kind}=<the object>), or choose a --{kind} of "
+                f"{list(registry)}",
+            )  # fmt: skip
+        parts[kind] = registry.check(given[kind] or saved.get(kind, defaults[kind]))
     name = method_name(parts["controller"], parts["planner"], parts["allocator"])
     out.expect(run_files(scenario, name))  # every output name checked before the work
     method = build_method(

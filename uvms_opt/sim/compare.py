@@ -169,6 +169,12 @@ def compare(
     ``degraded: …`` / ``diverged: …`` with the message) and ``health`` the
     counts behind it (:class:`~.status.RunHealth`).
     """
+    if isinstance(methods, str) or not methods:
+        from ..exceptions import ParameterError
+
+        raise ParameterError(
+            "methods", f"expected a non-empty list of method names, got {methods!r}"
+        )
     parsed = {m: parse_method(m) for m in methods}
     out: dict[str, Any] = {"units": {k: METRIC_UNITS[k] for k in _METRICS}, "scenarios": {}}
     for sc in scenarios:

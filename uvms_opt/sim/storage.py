@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ConfigError
 from ..io import atomic_write_bytes, atomic_write_json
 from ..names import check_name
 from ..outputs import inside
@@ -123,13 +124,24 @@ def save_run(result: SimulationResult, out_dir: str | Path) -> tuple[Path, Path]
     ParameterError
         The scenario's or the method's name is not a name (nothing is written).
     ConfigError
-        Field ``out``: a file would land outside ``out_dir``.
+        Field ``out``: a file would land outside ``out_dir``, ``out_dir`` (or
+        a parent) is a file, or the files cannot be written (nothing is
+        written if the folder is unusable).
     """
     pq_name, js_name = run_files(result.scenario, result.method)
     pq_path, js_path = inside(out_dir, pq_name), inside(out_dir, js_name)
+    folder = pq_path.parent
+    for parent in (folder, *folder.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError("out", f"{parent} is a file, not a folder: give a folder")
+            break
     record = run_record(result)
     meta = {"method": result.method, "scenario": result.scenario, "status": result.status}
     data = parquet_bytes(result.columns(), meta)
-    atomic_write_bytes(pq_path, data)
-    atomic_write_json(js_path, record)
+    try:
+        atomic_write_bytes(pq_path, data)
+        atomic_write_json(js_path, record)
+    except OSError as exc:
+        raise ConfigError("out", f"cannot write {exc.filename or folder}: {exc.strerror}") from None
     return pq_path, js_path
