@@ -74,3 +74,15 @@ def test_the_library_depth_limit_equals_the_page(page, rng) -> None:
         np.testing.assert_allclose(a.G, b.G, atol=1e-15)
         np.testing.assert_allclose(a.h, b.h, atol=1e-12)
         assert a.labels == b.labels
+
+
+def test_the_closed_form_resolves_the_task_by_41_not_by_priority(page) -> None:
+    """The page's claim: with the heading task as c2's secondary ψ drifts; the HQP holds it."""
+    ns, _, _ = page
+    drift = ns["psi_drift"]
+    cf_heading, cf_plain, plan = ns["cf_heading"], ns["cf_plain"], ns["plan"]
+    assert cf_heading.ok and cf_heading.error_position.max() < 1e-3
+    assert drift(cf_heading) > drift(cf_plain) > 1.0 > 1e-9 > drift(plan)
+    # at 9 s the primary's part turns ψ against the task and the projection gives back less
+    v_s, from_primary, from_secondary = ns["v_s"], ns["from_primary"], ns["from_secondary"]
+    assert from_primary[0] < 0.0 < from_secondary[0] < v_s[0]
