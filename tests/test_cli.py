@@ -405,3 +405,35 @@ def test_report_prints_the_absolute_folder(tmp_path, capsys, monkeypatch):
             "--out", "rel"]  # fmt: skip
     assert main(args) == 0
     assert f"wrote 5 files into {tmp_path.resolve() / 'rel'} (" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["plan", "simulate", "compare", "report", "bench"])
+def test_a_bad_out_fails_in_a_fresh_process_before_numba_is_imported(tmp_path, command):
+    """The console script checks --out before it imports numpy and numba (issue 14).
+
+    The time it takes is measured, not asserted (docs/reliability.md); what is
+    asserted is why it is short: the process ends before numba is imported.
+    """
+    a_file = tmp_path / "a_file"
+    a_file.write_text("keep me")
+    argv = [command, *(["solvers"] if command == "bench" else []), "--out", str(a_file)]
+    code = (
+        "import os, sys\n"
+        "sys.argv = ['uvms-opt', *sys.argv[1:]]\n"
+        "_exit = os._exit\n"
+        "def _report(code):\n"
+        "    sys.stdout.write('numba imported' if 'numba' in sys.modules else 'no numba')\n"
+        "    sys.stdout.flush()\n"
+        "    _exit(code)\n"
+        "os._exit = _report\n"
+        "import uvms_opt_entry\n"
+        "uvms_opt_entry.main()\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *argv], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines == [f"uvms-opt: error: out: {str(a_file)!r} exists and is not a folder"]
+    assert proc.stdout == "no numba"
+    assert a_file.read_text() == "keep me" and sorted(tmp_path.iterdir()) == [a_file]

@@ -26,6 +26,38 @@ def _early(signum: int, frame: FrameType | None) -> None:
     _pending = True
 
 
+#: Commands whose ``--out`` is an output set (:class:`uvms_opt.outputs.OutputFolder`);
+#: ``campaign`` has a resumable folder of its own, checked by its command.
+_OUTPUT_SET_COMMANDS = ("plan", "simulate", "compare", "report", "bench")
+
+
+def _check_out_early(argv: list[str]) -> str | None:
+    """The one-line error of a bad ``--out``, or None (fine, absent, or not an output set).
+
+    Only :mod:`uvms_opt.outputs` is imported (no numpy, no numba), so a bad
+    folder fails in tens of milliseconds; the command checks it again with the
+    names it will write.
+    """
+    if not argv or argv[0] not in _OUTPUT_SET_COMMANDS or "-h" in argv or "--help" in argv:
+        return None
+    value = None
+    for i, arg in enumerate(argv):
+        if arg == "--out" and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif arg.startswith("--out="):
+            value = arg.split("=", 1)[1]
+    if value is None:
+        return None
+    from uvms_opt.exceptions import UvmsError
+    from uvms_opt.outputs import OutputFolder
+
+    try:
+        OutputFolder(value)
+    except UvmsError as exc:
+        return str(exc)
+    return None
+
+
 def main() -> NoReturn:
     """Run ``uvms-opt`` with SIGINT handled from the start; the process ends here.
 
@@ -37,6 +69,11 @@ def main() -> NoReturn:
     is decided (the command had finished; it is then dropped).
     """
     signal.signal(signal.SIGINT, _early)
+    early = _check_out_early(sys.argv[1:])
+    if early is not None:  # a bad --out: said before numpy and numba are imported
+        print(f"uvms-opt: error: {early}", file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(2)
     from uvms_opt import interrupts
     from uvms_opt.cli import main as cli_main
 
