@@ -312,7 +312,7 @@ def build_task_stack(
     h_parts: list[np.ndarray] = []
     labels: tuple[str, ...] = ()
     widened: tuple[str, ...] = ()
-    for i, limit in enumerate(limits):
+    for limit in limits:  # positions only on the error path (_position)
         c = limit.compute_qp_inequalities(step)
         try:
             c_lb, c_ub, G, h = c.lb, c.ub, c.G, c.h
@@ -322,27 +322,27 @@ def build_task_stack(
                 if c_ub is None:
                     c_ub = np.full(size, np.inf)
                 if c_lb.shape != (size,) or c_ub.shape != (size,):
-                    raise constraint_error(i, limit, c, n, size)
+                    raise constraint_error(_position(limits, limit), limit, c, n, size)
                 boxes.append((c_lb, c_ub))
             if G is not None:
                 if h is None:
-                    raise constraint_error(i, limit, c, n, size)
+                    raise constraint_error(_position(limits, limit), limit, c, n, size)
                 on_variables = c.on_variables
                 rows = h.shape[0]
                 if G.ndim != 2 or G.shape[0] != rows or G.shape[1] != (n if on_variables else size):
-                    raise constraint_error(i, limit, c, n, size)
+                    raise constraint_error(_position(limits, limit), limit, c, n, size)
                 g_parts.append(G if on_variables else np.ascontiguousarray(G[:, idx]))
                 h_parts.append(h)
                 names = c.labels or tuple(f"{limit.name} {r}" for r in range(rows))
                 if len(names) != rows:
-                    raise constraint_error(i, limit, c, n, size)
+                    raise constraint_error(_position(limits, limit), limit, c, n, size)
                 labels = names if not labels else labels + names
             elif h is not None:
-                raise constraint_error(i, limit, c, n, size)
+                raise constraint_error(_position(limits, limit), limit, c, n, size)
             if c.widened:
                 widened = widened + c.widened
         except (AttributeError, TypeError, IndexError):
-            raise constraint_error(i, limit, c, n, size) from None
+            raise constraint_error(_position(limits, limit), limit, c, n, size) from None
     if not boxes:
         lb_v, ub_v = np.full(n, -np.inf), np.full(n, np.inf)
     elif len(boxes) == 1:
@@ -359,27 +359,28 @@ def build_task_stack(
     else:
         G, h = np.concatenate(g_parts), np.concatenate(h_parts)
     built = []
-    for k, (name, tasks) in enumerate(levels):
+    for name, tasks in levels:
         if len(tasks) == 1:  # _on_variables inlined: the shipped stacks' hot path
             task = tasks[0]
             try:
                 obj = task.compute_qp_objective(step)
             except ParameterError as e:
-                raise _placed(e, k, 0, task) from None
+                raise _placed(e, _level(levels, tasks), 0, task) from None
             try:
                 A, b, on_variables = obj.A, obj.b, obj.on_variables
                 cols = n if on_variables else size
                 if A.ndim != 2 or b.ndim != 1 or A.shape != (b.shape[0], cols):
-                    raise objective_error(k, 0, task, obj, step, n, size)
+                    raise objective_error(_level(levels, tasks), 0, task, obj, step, n, size)
             except (AttributeError, TypeError, IndexError):
-                raise objective_error(k, 0, task, obj, step, n, size) from None
+                raise objective_error(_level(levels, tasks), 0, task, obj, step, n, size) from None
             w = task.weight
             if w is not None:
-                A, b = apply_weight(w, A, b, f"{_where_task(k, 0, task)}.weight")
+                A, b = _weigh(w, A, b, _level(levels, tasks), 0, task)
             if not on_variables:
                 A = A[:, idx]
         else:
-            parts = [_on_variables(k, j, task, step, idx, n, size) for j, task in enumerate(tasks)]
+            parts = [_on_variables(_level(levels, tasks), j, task, step, idx, n, size)
+                     for j, task in enumerate(tasks)]
             A = np.concatenate([a for a, _ in parts])
             b = np.concatenate([b for _, b in parts])
         built.append(Level(name, A, b))
@@ -406,8 +407,18 @@ def _on_variables(
         raise objective_error(k, j, task, obj, step, n, size) from None
     w = task.weight
     if w is not None:
-        A, b = apply_weight(w, A, b, f"{_where_task(k, j, task)}.weight")
+        A, b = _weigh(w, A, b, k, j, task)
     return (A, b) if on_variables else (A[:, idx], b)
+
+
+def _weigh(
+    w: np.ndarray | float, A: np.ndarray, b: np.ndarray, k: int, j: int, task: QPTask
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~uvms_opt.planning.tasks.task.apply_weight`, its error naming the task's place."""
+    try:
+        return apply_weight(w, A, b, "weight")
+    except DimensionError as e:
+        raise DimensionError(f"{_where_task(k, j, task)}.weight", e.expected, e.actual) from None
 
 
 def check_levels(levels: object) -> list[tuple[str, tuple[QPTask, ...]]]:
@@ -482,6 +493,14 @@ def check_limits(limits: object) -> tuple[Limit, ...]:
 
 # ---------------------------------------------------------------------- diagnosis
 # Only on the error path: what exactly is wrong with a task's or a limit's answer.
+
+
+def _position(items: Sequence[object], item: object) -> int:
+    return next(i for i, x in enumerate(items) if x is item)
+
+
+def _level(levels: Sequence[tuple[str, Sequence[QPTask]]], tasks: Sequence[QPTask]) -> int:
+    return next(k for k, (_, t) in enumerate(levels) if t is tasks)
 
 
 def _where_task(k: int, j: int, task: object) -> str:
