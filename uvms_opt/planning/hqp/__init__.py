@@ -5,9 +5,11 @@ is a list of tasks (:mod:`uvms_opt.planning.tasks`) whose least-squares rows
 stack; levels are solved in strict priority (or weighted), every level under
 the hard constraints of the limits (:mod:`uvms_opt.planning.limits`).
 Modules: :mod:`.settings` (the scenario's ``[planner.hqp]`` table, the solver
-settings), :mod:`.stack` (building the problems), :mod:`.kernels` (numba),
+settings), :mod:`.checks` (the levels and limits checked, a bad answer
+diagnosed), :mod:`.stack` (building the problems), :mod:`.kernels` (numba),
 :mod:`.solve` (cascade, weighted, relaxation, results), :mod:`.inputs` (a step's
-inputs checked, a refused step), :mod:`.planner`.
+inputs checked, a refused step), :mod:`.shipped` (the shipped stacks),
+:mod:`.plan` (a run's plan and per-step outcomes), :mod:`.planner`.
 The math and the measurements are in docs/model.md §8.
 """
 

@@ -5,15 +5,14 @@ first), limits and solver settings; each step it builds the
 :class:`~.stack.TaskStack` from the tasks' objectives and the limits'
 inequalities and solves it (:func:`~.solve.solve_stack`).
 :func:`build_hqp_planner` builds the shipped stacks from a scenario's
-settings (:func:`shipped_stack`). docs/model.md §8.
+settings (:func:`~.shipped.shipped_stack`). docs/model.md §8.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import replace
 
 import numpy as np
 
@@ -21,7 +20,7 @@ from ...exceptions import DimensionError, ParameterError
 from ...model.coordinates import velocity_names
 from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
-from ..limits import ActuatorLimit, JointLimit, Limit, PitchLimit, VelocityLimit
+from ..limits import Limit
 from ..limits.velocity import default_v_max
 from ..planner import KinematicPlanner, Plan, build_tasks
 from ..roll import StaticRoll
@@ -30,112 +29,25 @@ from ..tasks import (
     Configuration,
     CoordinationTask,
     EffortGradientTask,
-    EffortTask,
     EndEffectorTask,
     HoldingTask,
     QPTask,
     RegularizationTask,
-    RollTask,
     SelfMotionTask,
     StepContext,
     actuator_scaling,
 )
+from .checks import check_levels, check_limits
 from .inputs import refused_step, screen
+from .plan import HQPPlan, _Log
 from .settings import HQPSettings, SolverSettings, hqp_metric
+from .shipped import shipped_stack
 from .solve import HQPResult, ProblemObserver, _worst, solve_stack
-from .stack import TaskStack, build_task_stack, check_levels, check_limits
+from .stack import TaskStack, build_task_stack
 
 __all__ = ["HQPPlan", "HierarchicalPlanner", "build_hqp_planner", "shipped_stack"]
 
 _ROLL_RATE = 3  # p among ζ
-
-
-@dataclass(frozen=True, eq=False)
-class HQPPlan(Plan):
-    """A :class:`~..planner.Plan` of the hierarchical planner, with per-step outcomes.
-
-    Attributes
-    ----------
-    statuses
-        Per-step status (N,) (``"optimal"``, ``"relaxed"``, ``"infeasible"``, ``"failed: …"``,
-        ``"invalid input: …"``).
-    level_names
-        Names of the levels, highest first.
-    residuals
-        Per-step level residuals (N, L).
-    relaxation
-        Largest slack the solver gave a hard constraint per step (N,); rows a
-        limit widened are not in it (they are in ``relaxed_rows``).
-    solve_time
-        Backend time per step (N,) [s].
-    relaxed_rows
-        How many steps each hard-constraint row was relaxed or widened in.
-
-    A plan that ran to its end with any step not ``optimal`` is ``degraded``
-    (:attr:`status`, the counts in :attr:`message`; docs/model.md §11, "The
-    status of a run").
-    """
-
-    statuses: np.ndarray = field(default_factory=lambda: np.array([], dtype=object))
-    level_names: tuple[str, ...] = ()
-    residuals: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    relaxation: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    solve_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    relaxed_rows: dict[str, int] = field(default_factory=dict)
-
-    def step_counts(self) -> dict[str, int]:
-        """``n_steps`` and the steps ``n_relaxed``, ``n_infeasible``, ``n_failed`` (the rest)."""
-        s = self.statuses.astype(str)
-        relaxed, infeasible = int(np.sum(s == "relaxed")), int(np.sum(s == "infeasible"))
-        failed = s.size - int(np.sum(s == "optimal")) - relaxed - infeasible
-        return {"n_steps": int(s.size), "n_relaxed": relaxed, "n_infeasible": infeasible,
-                "n_failed": failed}  # fmt: skip
-
-    def summary(self) -> dict[str, Any]:
-        """Scalar metrics of the plan, with the count of each step status."""
-        values, counts = np.unique(self.statuses.astype(str), return_counts=True)
-        return {
-            **super().summary(),
-            "hqp_statuses": {str(v): int(c) for v, c in zip(values, counts, strict=True)},
-            "hqp_steps": self.step_counts(),
-            "relaxed_rows": dict(self.relaxed_rows),
-            "max_slack": float(self.relaxation.max(initial=0.0)),
-            "median_solve_time_us": float(np.median(self.solve_time) * 1e6)
-            if self.solve_time.size
-            else 0.0,
-        }
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """The plan's columns plus each level's residual and the relaxation."""
-        cols = super().columns()
-        for i, name in enumerate(self.level_names):
-            cols[f"hqp.residual.{name}"] = self.residuals[:, i]
-        cols["hqp.relaxation"] = self.relaxation
-        return cols
-
-
-class _Log:
-    """Per-step outcomes of a run, allocated up front."""
-
-    def __init__(self, n: int, names: tuple[str, ...]) -> None:
-        self.k = 0
-        self.names = names
-        self.statuses = np.full(n, "", dtype=object)
-        self.residuals = np.zeros((n, len(names)))
-        self.relaxation = np.zeros(n)
-        self.solve_time = np.zeros(n)
-        self.relaxed_rows: dict[str, int] = {}
-
-    def add(self, result: HQPResult) -> None:
-        k = self.k
-        if k < self.statuses.shape[0]:
-            self.statuses[k] = result.status
-            self.residuals[k] = [lv.residual for lv in result.levels]
-            self.relaxation[k] = result.relaxation
-            self.solve_time[k] = result.solve_time
-            for row in dict.fromkeys(result.relaxed):
-                self.relaxed_rows[row] = self.relaxed_rows.get(row, 0) + 1
-        self.k = k + 1
 
 
 def _variables(model: UVMSModel, variables: object) -> np.ndarray:
@@ -458,63 +370,6 @@ def _self_motion(tasks: Sequence[QPTask]) -> SelfMotionTask | None:
         if isinstance(task, (RegularizationTask, ClosedFormCoordinationTask)) and found is not None:
             return found
     return None
-
-
-def shipped_stack(
-    model: UVMSModel,
-    primary: EndEffectorTask,
-    secondary: CoordinationTask | None,
-    self_motion: SelfMotionTask | None,
-    settings: HQPSettings,
-    metric: np.ndarray,
-) -> tuple[list[list[QPTask]], list[Limit]]:
-    """The levels and limits that ``settings`` (a ``[planner.hqp]`` table) describe.
-
-    Levels: ``roll`` (with ``roll = "task"``), ``end_effector``, ``coordination``
-    (task or closed-form form), then ``effort``, ``effort_gradient`` and
-    ``holding`` inserted at their ``*_level`` positions (in that order of
-    position), and ``regularization`` last. Limits: velocity bounds, joint
-    dampers, the pitch limit (if set) and actuator feasibility (if on),
-    which carries the holding force's change when the holding task is there.
-    """
-    s = settings
-    names: list[str] = []
-    tasks: dict[str, QPTask] = {}
-    if s.roll != "fixed":
-        names.append("roll")
-        tasks["roll"] = RollTask()
-    names.append("end_effector")
-    tasks["end_effector"] = primary
-    if secondary is not None:
-        names.append("coordination")
-        tasks["coordination"] = (
-            secondary if s.secondary == "task"
-            else ClosedFormCoordinationTask(secondary, metric, self_motion)
-        )  # fmt: skip
-    holding = None
-    extras: list[tuple[int, str, QPTask]] = []
-    if s.effort_level is not None:
-        extras.append((s.effort_level, "effort", EffortTask()))
-    if s.gradient_level is not None:
-        extras.append((s.gradient_level, "effort_gradient",
-                       EffortGradientTask(model, s.gradient_gain)))  # fmt: skip
-    if s.holding_level is not None:
-        holding = HoldingTask(model, s.holding_time, s.holding_joint_weight, s.holding_damping,
-                              secondary, s.holding_anchor, s.rcond)  # fmt: skip
-        extras.append((s.holding_level, "holding", holding))
-    for lvl, name, task in sorted(extras, key=lambda x: x[0]):
-        names.insert(min(lvl, len(names)), name)
-        tasks[name] = task
-    names.append("regularization")
-    tasks["regularization"] = RegularizationTask(
-        metric, self_motion if s.secondary == "task" else None, s.effort_weight
-    )
-    limits: list[Limit] = [VelocityLimit(s.v_max), JointLimit(model, s.joint_margin, s.joint_gain)]
-    if s.pitch_limit is not None:
-        limits.append(PitchLimit(s.pitch_limit, s.joint_gain))
-    if s.actuator:
-        limits.append(ActuatorLimit(model, s.actuator_margin, s.holding_headroom, holding))
-    return [[tasks[name]] for name in names], limits
 
 
 def build_hqp_planner(
