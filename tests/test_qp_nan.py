@@ -215,6 +215,15 @@ def test_daqp_box_model_refuses_what_it_cannot_solve() -> None:
     x, status = box.solve()
     assert status == "optimal"
     np.testing.assert_allclose(x, [-0.5, 0.0])
+    box.f[:] = [1e200, 0.0]  # finite, but beyond MAX_ENTRY
+    assert box.solve() == (None, f"invalid input: f: 1e+200 at [0] ({MAGNITUDE})")
+    box.f[:] = [0.5, 0.0]
+    assert box.solve(np.array([1.0, 0.0]), np.array([-1.0, 1.0])) == (None, "infeasible")
+    box.f[:] = [math.nan, 0.0]  # set up again on the default box, not on this empty one
+    assert box.solve(np.array([1.0, 0.0]), np.array([-1.0, 1.0]))[1].startswith(INVALID_INPUT)
+    # the allocator's hot path (check=False) leaves the checks to its caller
+    box.f[:] = [0.5, 0.0]
+    assert box.solve(check=False)[1] == "optimal"
 
 
 # ----------------------------------------------------------------------------- allocators

@@ -27,13 +27,26 @@ import qpsolvers
 from numba import njit
 
 from ..exceptions import ParameterError
-from .checks import LOWER, MAX_ENTRY, UPPER, check_finite, dense_ok, entry_status
+from .checks import (
+    LOWER,
+    MAX_ENTRY,
+    UPPER,
+    check_finite,
+    dense_ok,
+    dense_violation,
+    entry_status,
+    within_range,
+)
 from .solve import QPResult, check_problem
 
-__all__ = ["DAQP_EXIT_FLAGS", "DaqpBoxModel", "daqp_status", "solve_daqp"]
+__all__ = ["BOX_TOLERANCE", "DAQP_EXIT_FLAGS", "DaqpBoxModel", "daqp_status", "solve_daqp"]
 
 _INF = 1e30  # daqp's "no bound"
 _EMPTY = np.zeros(0)
+_NO_ROWS = np.zeros((0, 0))
+BOX_TOLERANCE = 1e-6
+"""The largest box violation :meth:`DaqpBoxModel.solve` accepts in an ``"optimal"`` x
+(daqp's own primal tolerance)."""
 _PRIMAL_TOL = 1e-9  # daqp's default 1e-6 leaves the bounds' rows violated by up to 1e-6
 
 DAQP_EXIT_FLAGS: dict[int, str] = {
@@ -200,8 +213,8 @@ class DaqpBoxModel:
     f
         The linear term (n,): write it in place, then call :meth:`solve` (daqp
         keeps a reference to this buffer and re-reads it on every update).
-        After a non-finite ``f`` (``"invalid input: f: …"``) it is zeroed and
-        the model set up again.
+        After an ``f`` out of range (``"invalid input: f: …"``) it is zeroed
+        and the model set up again on the default box.
     model
         The ``daqp.Model`` (its ``settings`` may be changed).
 
@@ -258,12 +271,13 @@ class DaqpBoxModel:
         Returns
         -------
         x, status
-            ``"optimal"`` only for a finite x; else x is None and the status is
-            :func:`daqp_status` of the exit flag, ``"invalid input: f: …"``
-            (``f`` not finite), ``"invalid input: lb: …"`` / ``ub`` (NaN, or
-            beyond :data:`~.checks.MAX_ENTRY` on the wrong side), or ``"failed: daqp returned
-            a non-finite x"``. Feasibility to the box is the caller's check
-            (the allocator clips within its tolerance).
+            With ``check``: ``"optimal"`` only for a finite x within
+            :data:`BOX_TOLERANCE` of the box; else x is None and the status
+            is :func:`daqp_status` of the exit flag, ``"invalid input: f: …"``
+            (an entry of ``f`` NaN or beyond ±:data:`~.checks.MAX_ENTRY`),
+            ``"invalid input: lb: …"`` / ``ub`` (NaN, or beyond MAX_ENTRY on
+            the wrong side), ``"infeasible"`` (x outside the box) or
+            ``"failed: daqp returned a non-finite x"``.
         """
         if lb is None or ub is None:
             if self._box_is_default:
@@ -286,19 +300,22 @@ class DaqpBoxModel:
     def _outcome(self, x: np.ndarray, flag: int, check: bool) -> tuple[np.ndarray | None, str]:
         if not check:
             return (x, "optimal") if flag > 0 else (None, daqp_status(flag))
-        # One product tells a NaN or inf in f or x (or a huge entry, told apart below).
-        if flag > 0 and math.isfinite(float(x @ self.f)):
-            return x, "optimal"
         status = entry_status("f", self.f)
         if status is not None:  # daqp may call it infeasible, or solve it
-            self.f[:] = 0.0
-            self._setup()  # the working set of that solve is not to be trusted
+            self.f[:] = 0.0  # set up again, on the default box: no working set to trust
+            self._bu[:], self._bl[:] = self._upper, self._lower
+            self._box_is_default = True
+            self._setup()
             return None, status
         if flag <= 0:
             return None, daqp_status(flag)
-        if not np.all(np.isfinite(x)):
+        if not within_range(x):
             return None, "failed: daqp returned a non-finite x"
-        return x, "optimal"  # finite f and x whose product overflows
+        if not dense_violation(x, _NO_ROWS, _EMPTY, _NO_ROWS, _EMPTY, self._bl, self._bu) <= (
+            BOX_TOLERANCE
+        ):
+            return None, "infeasible"
+        return x, "optimal"
 
 
 def _box_status(lb: np.ndarray, ub: np.ndarray) -> str | None:

@@ -294,11 +294,12 @@ def solve(
         # refusing an option (an unknown keyword, a value of the wrong type).
         if options:
             raise ArgumentTypeError(
-                "options", f"backend {backend!r} does not take {dict(options)!r}: {exc}"
+                "options", f"backend {backend!r} does not take {dict(options)!r}: {_line(exc)}"
             ) from exc
-        raise
+        return QPResult(None, f"failed: TypeError: {_line(exc)}", backend, _elapsed(t0))
     except Exception as exc:  # a backend's failure is a reported outcome, not an exception
-        return QPResult(None, f"failed: {type(exc).__name__}: {exc}", backend, _elapsed(t0))
+        return QPResult(None, f"failed: {type(exc).__name__}: {_line(exc)}", backend,
+                        _elapsed(t0))  # fmt: skip
     elapsed = _elapsed(t0)
     x = sol.x
     if not sol.found or x is None:
@@ -309,6 +310,12 @@ def solve(
     if not viol <= tolerance:
         return QPResult(x, "infeasible", backend, elapsed, viol)
     return QPResult(x, "optimal", backend, elapsed, viol)
+
+
+def _line(exc: BaseException) -> str:
+    """The first line of an exception's message (statuses and errors are one line)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _elapsed(t0: float) -> float:
