@@ -2,6 +2,9 @@
 
 import json
 import os
+import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -166,3 +169,109 @@ def test_a_dead_process_staging_folder_is_removed(tmp_path):
     mine.mkdir()  # a live process's: kept
     _write_set(tmp_path / "out", {"a": "1"})
     assert sorted(os.listdir(tmp_path)) == sorted(["out", mine.name])
+
+
+# ----------------------------------------------------------------------------- the attacks
+SCENARIO = 'name = "L"\nbase = "line"\nduration = 0.1\n'
+ENTRY = [sys.executable, "-m", "uvms_opt_entry"]  # what the uvms-opt console script runs
+
+
+def _cli(cwd, *argv):
+    proc = subprocess.run(
+        [*ENTRY, *argv], cwd=cwd, capture_output=True, text=True, check=False, timeout=600
+    )
+    return proc.returncode, proc.stderr.strip().splitlines()
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """A set written by ``uvms-opt simulate`` (one run, copied by each test)."""
+    root = tmp_path_factory.mktemp("simulated")
+    (root / "L.toml").write_text(SCENARIO)
+    code, err = _cli(root, "simulate", "--scenario", "L.toml", "--out", "set")
+    assert code == 0, err
+    return root / "set"
+
+
+def _copy(simulated, tmp_path):
+    (tmp_path / "L.toml").write_text(SCENARIO)
+    shutil.copytree(simulated, tmp_path / "set")
+    return tmp_path / "set"
+
+
+def test_a_link_loop_is_one_line_exit_2(tmp_path):
+    (tmp_path / "L.toml").write_text(SCENARIO)
+    (tmp_path / "loop").symlink_to("loop")
+    code, err = _cli(tmp_path, "simulate", "--scenario", "L.toml", "--out", "loop")
+    assert code == 2 and err == ["uvms-opt: error: out: 'loop' is a symbolic-link loop"], err
+    for value in (tmp_path / "loop", tmp_path / "loop" / "sub"):
+        with pytest.raises(ConfigError, match="symbolic-link loop"):
+            OutputFolder(value)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "runs").symlink_to("runs")
+    with pytest.raises(ConfigError, match=r"'runs/x\.json' is a symbolic-link loop"):
+        inside(tmp_path / "out", "runs/x.json")
+
+
+@pytest.mark.parametrize("sub", ["new", "runs/new"])
+def test_an_out_inside_a_set_is_refused(simulated, tmp_path, sub):
+    out = _copy(simulated, tmp_path)
+    code, err = _cli(tmp_path, "simulate", "--scenario", "L.toml", "--out", f"set/{sub}")
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"uvms-opt: error: out: 'set/{sub}' lies inside {str(out)!r}")
+    assert verify(out) == [] and not (out / "new").exists() and not (out / "runs").exists()
+
+
+def test_an_out_inside_a_set_reached_through_a_link_is_refused(tmp_path):
+    _write_set(tmp_path / "set", {"a.json": "1"})
+    (tmp_path / "link").symlink_to(tmp_path / "set")
+    with pytest.raises(ConfigError, match="an output set of uvms-opt"):
+        OutputFolder(tmp_path / "link" / "sub")
+    OutputFolder(tmp_path / "set")  # the set itself: replaced whole, as before
+
+
+@pytest.mark.parametrize("staging", [f".set{outputs.STAGING_MARK}999999-dead", None])
+def test_an_out_in_or_named_like_a_staging_folder_is_refused(tmp_path, staging):
+    (tmp_path / "L.toml").write_text(SCENARIO)
+    value = f"{staging}/new" if staging else f".x{outputs.STAGING_MARK}1-ab"
+    if staging:
+        (tmp_path / staging).mkdir()
+    code, err = _cli(tmp_path, "simulate", "--scenario", "L.toml", "--out", value)
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"uvms-opt: error: out: {value!r} lies in ") and "staging" in err[0]
+    assert not (tmp_path / value).exists()
+
+
+def test_a_rerun_over_an_edited_file_is_refused_before_any_work(simulated, tmp_path):
+    out = _copy(simulated, tmp_path)
+    with open(out / "L_proposed_c1.json", "a") as f:
+        f.write("notes\n")
+    edited = (out / "L_proposed_c1.json").read_bytes()
+    code, err = _cli(tmp_path, "simulate", "--scenario", "L.toml", "--out", "set")
+    assert code == 2 and err == [
+        "uvms-opt: error: out: 'set': 'L_proposed_c1.json' changed since uvms-opt wrote it "
+        "(1 file); the run replaces --out whole: move it away or delete it"
+    ], err
+    assert (out / "L_proposed_c1.json").read_bytes() == edited
+    assert sorted(os.listdir(tmp_path)) == ["L.toml", "set"]
+
+
+def test_an_edit_of_the_same_size_is_found_by_its_hash(tmp_path):
+    out = tmp_path / "out"
+    _write_set(out, {"a.json": "1", "runs/b.json": "22"})
+    (out / "runs" / "b.json").write_text("23")
+    with pytest.raises(ConfigError, match=r"'runs/b\.json' changed since uvms-opt wrote it"):
+        OutputFolder(out)
+    (out / "runs" / "b.json").unlink()  # a listed file removed: nothing of the user's to lose
+    _write_set(out, {"c.json": "3"})
+    assert _tree(out) == ["c.json", MANIFEST]
+
+
+def test_an_edit_during_the_run_stops_the_commit(tmp_path):
+    out = tmp_path / "out"
+    _write_set(out, {"a.json": "1"})
+    folder = OutputFolder(out)
+    with pytest.raises(ConfigError, match=r"changed during the run: 'a\.json' was edited"), folder:
+        atomic_write_text(folder.path("a.json"), "new")
+        (out / "a.json").write_text("2")
+    assert (out / "a.json").read_text() == "2" and sorted(os.listdir(tmp_path)) == ["out"]

@@ -11,7 +11,10 @@ renames). A command that fails or is interrupted removes its staging folder:
 ``--out`` is replaced whole, so it must be missing, empty, or hold nothing but
 what its manifest lists (an earlier run's set); a folder with any other file,
 or the working folder, is refused before any work: uvms-opt deletes only what
-it wrote. Every output name is checked (:func:`inside`) to lie under the folder.
+it wrote. A listed file whose size or SHA-256 no longer matches (the user
+changed it), an ``--out`` inside another set or inside a staging folder, and a
+symbolic-link loop are refused too. Every output name is checked
+(:func:`inside`) to lie under the folder.
 """
 
 from __future__ import annotations
@@ -51,6 +54,23 @@ _MAX_NAME_BYTES = 255  # one path component, common file systems
 
 
 # ----------------------------------------------------------------------------- names
+def _resolve(path: Path, shown: str) -> Path:
+    """``path.resolve()``; a link loop or an unreadable link is a ConfigError (field ``out``)."""
+    try:
+        return path.resolve()
+    except RuntimeError:  # Python < 3.13: "Symlink loop"
+        raise ConfigError("out", f"{shown!r} is a symbolic-link loop") from None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ConfigError("out", f"{shown!r} is a symbolic-link loop") from None
+        raise ConfigError("out", f"{shown!r} cannot be resolved: {exc.strerror}") from None
+
+
+def _is_staging_name(part: str) -> bool:
+    """Whether a path component is named like a staging folder (``.<name>.uvms-staging-...``)."""
+    return part.startswith(".") and STAGING_MARK in part
+
+
 def _relative(name: str | os.PathLike[str]) -> PurePosixPath:
     """``name`` as a relative path with no ``..``, ``.``, empty or oversized part.
 
@@ -96,8 +116,8 @@ def inside(root: str | os.PathLike[str], name: str | os.PathLike[str]) -> Path:
         byte or an oversized part, or resolves outside ``root``.
     """
     rel = _relative(name)
-    base = Path(root).resolve()
-    path = (base / rel).resolve()
+    base = _resolve(Path(root), str(root))
+    path = _resolve(base / rel, str(name))
     if path == base or not path.is_relative_to(base):
         raise ConfigError("out", f"{str(name)!r} resolves to {str(path)!r}, outside {str(base)!r}")
     return path
@@ -142,19 +162,19 @@ class OutputFolder:
         self._expected: list[PurePosixPath] = []
         self._created: list[Path] = []
         self._check()
-        self.target = self.target.resolve()  # a link to a folder: the folder is replaced
+        self.target = _resolve(self.target, self.given)  # a link to a folder: it is replaced
 
     # --- checks before any work
     def _check(self) -> None:
         out, given = self.target, self.given
         if out.exists() and not out.is_dir():
             raise ConfigError("out", f"{given!r} exists and is not a folder")
-        real = out.resolve()
+        real = _resolve(out, given)
         if real.parent == real:
             raise ConfigError("out", f"{given!r} is the root of the file system")
         try:
             cwd = Path.cwd().resolve()
-        except OSError:  # the working folder was deleted
+        except (OSError, RuntimeError):  # the working folder was deleted
             cwd = None
         if cwd is not None and cwd.is_relative_to(real):
             raise ConfigError(
@@ -162,6 +182,21 @@ class OutputFolder:
                 f"{given!r} is the working folder or holds it; the run replaces --out "
                 "whole: name a folder inside it",
             )
+        for part in (out, real):
+            staged = [p for p in (part, *part.parents) if _is_staging_name(p.name)]
+            if staged:
+                raise ConfigError(
+                    "out",
+                    f"{given!r} lies in {str(staged[-1])!r}, a staging folder of another "
+                    "run (removed when that run ends): name a folder outside it",
+                )
+        for ancestor in real.parents:
+            if read_manifest(ancestor) is not None:
+                raise ConfigError(
+                    "out",
+                    f"{given!r} lies inside {str(ancestor)!r}, an output set of uvms-opt "
+                    "(replaced whole by its next run): name a folder outside it",
+                )
         base = real.parent
         while not base.exists():
             if base.parent == base:
@@ -189,6 +224,14 @@ class OutputFolder:
                     f"no {MANIFEST} of an earlier run lists ({shown}"
                     f"{', ...' if len(foreign) > 3 else ''}); the run replaces --out whole and "
                     "deletes only what uvms-opt wrote: empty it or name another folder",
+                )
+            changed = changed_entries(real)
+            if changed:
+                raise ConfigError(
+                    "out",
+                    f"{given!r}: {changed[0]!r} changed since uvms-opt wrote it "
+                    f"({len(changed)} file{'' if len(changed) == 1 else 's'}); the run "
+                    "replaces --out whole: move it away or delete it",
                 )
 
     def expect(self, names: Iterable[str | os.PathLike[str]]) -> None:
@@ -284,6 +327,11 @@ class OutputFolder:
                     raise ConfigError(
                         "out", f"{self.given!r} changed during the run: {foreign[0]!r} appeared"
                     )
+                changed = changed_entries(self.target)
+                if changed:
+                    raise ConfigError(
+                        "out", f"{self.given!r} changed during the run: {changed[0]!r} was edited"
+                    )
             _swap(staging, self.target)
             self.staging = None
             self._created = []
@@ -344,6 +392,27 @@ class OutputFolder:
 
 
 # ----------------------------------------------------------------------------- file system
+def changed_entries(folder: Path) -> list[str]:
+    """Files ``folder``'s manifest lists whose size or SHA-256 differs (missing ones are not).
+
+    The size is compared first; only a file of the listed size is hashed.
+    """
+    manifest = read_manifest(folder)
+    if manifest is None:
+        return []
+    changed = []
+    for entry in manifest["files"]:
+        p = folder / entry["path"]
+        try:
+            if p.is_symlink() or not p.is_file():
+                continue  # missing (nothing of the user's to lose) or foreign (refused apart)
+            if p.stat().st_size != entry["bytes"] or sha256(p) != entry["sha256"]:
+                changed.append(entry["path"])
+        except OSError:
+            changed.append(entry["path"])
+    return changed
+
+
 def _alive(pid: int) -> bool:
     if pid == os.getpid():
         return True
