@@ -222,3 +222,40 @@ def test_fuzz_hqp_steps(planners, which: int, seed: int, scale: float, pokes) ->
     if res.status == "optimal":
         stack = planner.build_stack(Configuration.of(planner.model, xi), t, zp, dh)
         assert _violation(stack, zeta[stack.coordinates]) <= 1e-6, res.status
+
+
+# ----------------------------------------------------------------- data that are not real numbers
+def test_inputs_of_no_real_dtype_are_invalid_input(line) -> None:
+    planner, states = line
+    xi, t, zp = states[3]
+    cases = [
+        ((xi + 1j, t, zp, None), "xi_hat: expected real numbers, got dtype complex128"),
+        ((xi.astype(object), t, zp, None), "xi_hat: expected real numbers, got dtype object"),
+        ((np.array(["0"] * 9), t, zp, None), "xi_hat: expected real numbers, got dtype <U1"),
+        ((xi, t, zp + 1j, None), "zeta_prev: expected real numbers, got dtype complex128"),
+        ((xi, t, zp, np.array(["1"] * 9)), "delta_hat: expected real numbers, got dtype <U1"),
+        ((xi, t, zp, np.zeros(9, dtype=bool)), "delta_hat: expected real numbers, got dtype bool"),
+    ]
+    for args, reason in cases:
+        zeta, res = planner.step(*args)  # before: "optimal", the imaginary part dropped
+        assert res.status == f"invalid input: {reason}"
+        assert np.all(np.isfinite(zeta))
+    zeta, res = planner.step(xi, t, zp + 1j)
+    np.testing.assert_array_equal(zeta, np.zeros(9))  # a complex ζ_prev is not held
+
+
+def test_a_bool_time_is_invalid_input(line) -> None:
+    planner, states = line
+    xi, _, zp = states[3]
+    for t in (True, np.True_):
+        _, res = planner.step(xi, t, zp)  # before: True taken as t = 1 s
+        assert res.status == f"invalid input: t: {t} (a finite time [s], not a bool)"
+
+
+def test_a_real_dtype_still_plans(line) -> None:
+    planner, states = line
+    xi, t, zp = states[3]
+    zeta, res = planner.step(xi, t, zp)
+    zeta32, res32 = planner.step(xi.astype(np.float32).astype(float), t, zp.astype(np.float32))
+    assert res.status == res32.status == "optimal"
+    np.testing.assert_allclose(zeta32, zeta, atol=1e-4)

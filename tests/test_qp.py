@@ -103,9 +103,10 @@ def test_a_solvers_failure_is_still_a_status() -> None:
     assert solve(infeasible).status == "infeasible"
     assert solve_daqp(infeasible).status == "infeasible"
     if "osqp" in available_backends():
-        # osqp raises on a non-convex P: a solver failure, reported
+        # a non-convex P is refused before osqp (which would raise) sees it
         res = solve(_problem(P=-np.eye(3)), "osqp")
-        assert res.status.startswith("failed: ") and not res.found
+        assert res.status.startswith("invalid input: problem.P: not positive semidefinite")
+        assert not res.found
     res = solve(_problem(), options={"iter_limit": 0})
     assert not res.found  # daqp at an iteration limit of 0: a reported outcome
 

@@ -376,3 +376,99 @@ def test_fuzz_allocators(
         assert np.all(res.f_td >= th.lower) and np.all(res.f_td <= th.upper)
         if not np.all(np.isfinite(u)):
             assert res.status.startswith(f"{INVALID_INPUT}: u_c: ") and not res.ok
+
+
+# ----------------------------------------------------------------- data that are not real numbers
+_NOT_REAL = {
+    "complex": (np.array([1 + 1j, 0.0, 0.0]), "complex128"),
+    "object None": (np.array([1.0, None, 0.0], dtype=object), "object"),
+    "object floats": (np.array([1.0, 2.0, 0.0], dtype=object), "object"),
+    "str": (np.array(["1", "2", "0"]), "<U1"),
+    "bool": (np.ones(3, dtype=bool), "bool"),
+}
+
+
+@pytest.mark.parametrize("backend", ["daqp-native", *BACKENDS])
+@pytest.mark.parametrize("case", sorted(_NOT_REAL))
+def test_a_q_of_no_real_dtype_is_invalid_input(backend: str, case: str) -> None:
+    q, dtype = _NOT_REAL[case]
+    problem = _problem(q=q)
+    # before: complex x "optimal" (clarabel, scs), the imaginary part dropped (highs,
+    # osqp), raw TypeError (proxqp, clarabel), "failed: daqp: TypingError"
+    res = solve_daqp(problem) if backend == "daqp-native" else solve(problem, backend)
+    assert res.status == f"invalid input: problem.q: expected real numbers, got dtype {dtype}"
+    assert res.x is None
+
+
+@pytest.mark.parametrize("backend", ["daqp-native", *BACKENDS])
+def test_a_bool_p_is_invalid_input(backend: str) -> None:
+    problem = _problem(P=np.eye(3, dtype=bool))
+    res = solve_daqp(problem) if backend == "daqp-native" else solve(problem, backend)
+    assert res.status == "invalid input: problem.P: expected real numbers, got dtype bool"
+
+
+@pytest.mark.parametrize("backend", ["daqp-native", *BACKENDS])
+def test_int_data_are_solved_as_float64_by_every_backend(backend: str) -> None:
+    problem = _problem(P=np.eye(3, dtype=int), q=np.ones(3, dtype=np.int32),
+                       G=np.array([[1, 0, 0]]), h=np.array([-2]))  # fmt: skip
+    # before: daqp "failed: Buffer dtype mismatch", the others optimal
+    res = solve_daqp(problem) if backend == "daqp-native" else solve(problem, backend)
+    assert res.status == "optimal"
+    assert res.x is not None
+    np.testing.assert_allclose(res.x, [-2.0, -1.0, -1.0], atol=1e-5)
+
+
+def test_a_warm_start_of_no_real_dtype_is_invalid_input() -> None:
+    res = solve(_problem(), "daqp", initvals=np.zeros(3, dtype=complex))
+    assert res.status == "invalid input: initvals: expected real numbers, got dtype complex128"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_indefinite_p_is_invalid_input(backend: str) -> None:
+    problem = qpsolvers.Problem(P=np.diag([1.0, -1.0]), q=np.array([1.0, -1.0]))
+    # before: "optimal" on clarabel, proxqp, scs (the problem is unbounded)
+    res = solve(problem, backend)
+    assert res.status.startswith(
+        "invalid input: problem.P: not positive semidefinite: smallest eigenvalue -1 "
+    )
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_non_symmetric_p_is_invalid_input(backend: str) -> None:
+    problem = qpsolvers.Problem(P=np.array([[1.0, 5.0], [-5.0, 1.0]]), q=np.array([1.0, -1.0]))
+    # before: backends disagreed (each reads another triangle of P)
+    res = solve(problem, backend)
+    assert res.status.startswith("invalid input: problem.P: not symmetric: |P - Pᵀ| = 10 at [0, 1]")
+
+
+def test_a_semidefinite_p_within_rounding_is_solved() -> None:
+    J = np.random.default_rng(3).normal(size=(4, 9))
+    P = J.T @ J  # rank 4: five eigenvalues ~1e-15, of either sign
+    P = P + 1e-12 * np.triu(np.ones((9, 9)), 1)  # asymmetric by 1e-12 (relative ~1e-13)
+    res = solve(qpsolvers.Problem(P=P, q=J.T @ np.ones(4)), "daqp")
+    assert not res.status.startswith(INVALID_INPUT), res.status
+
+
+def test_a_sparse_indefinite_p_is_invalid_input() -> None:
+    problem = qpsolvers.Problem(P=sparse.csc_matrix(np.diag([1.0, -1.0])), q=np.ones(2))
+    assert solve(problem, "clarabel").status.startswith(
+        "invalid input: problem.P: not positive semidefinite"
+    )
+
+
+@pytest.mark.parametrize("case", sorted(_NOT_REAL))
+def test_allocators_refuse_a_command_of_no_real_dtype(th: ThrusterModel, case: str) -> None:
+    m = th.B.shape[0]
+    values = {
+        "complex": np.ones(m) + 1j,
+        "object None": np.array([None] * m),
+        "object floats": np.ones(m).astype(object),
+        "str": np.array(["1"] * m),
+        "bool": np.ones(m, dtype=bool),
+    }[case]
+    dtype = {"complex": "complex128", "str": "<U1", "bool": "bool"}.get(case, "object")
+    for allocator in (QPAllocator(th), QPAllocator(th, "osqp"), PseudoInverseAllocator(th)):
+        res = allocator.allocate(values)  # before: "ok"
+        assert res.status == f"invalid input: u_c: expected real numbers, got dtype {dtype}"
+        assert not res.ok
+        np.testing.assert_array_equal(res.f_td, np.clip(np.zeros(th.n_inputs), th.lower, th.upper))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..model.thrusters import ThrusterModel
-from ..qp.checks import INVALID_INPUT, entry_status
+from ..qp.checks import INVALID_INPUT, dtype_status, entry_status
 from .base import AllocationResult, Allocator
 
 __all__ = ["PseudoInverseAllocator"]
@@ -24,7 +24,8 @@ class PseudoInverseAllocator(Allocator):
     (:class:`~uvms_opt.allocation.QPAllocator`, docs/model.md §13) avoids.
 
     A u_c with a NaN or an infinite component (or whose B⁺u_c overflows: a
-    component beyond :data:`~uvms_opt.qp.MAX_ENTRY`) is not allocated:
+    component beyond :data:`~uvms_opt.qp.MAX_ENTRY`), or not of real numbers
+    (bool, complex, object, str), is not allocated:
     ``status`` ``"invalid input: u_c: …"`` (``ok`` False), and F_td is zero
     (clipped to the bounds), as the QP allocator does.
     """
@@ -34,6 +35,9 @@ class PseudoInverseAllocator(Allocator):
         self._ones = np.ones(thrusters.n_inputs)
 
     def allocate(self, u_c: np.ndarray, t: float | None = None) -> AllocationResult:  # noqa: D102
+        wrong = dtype_status("u_c", u_c)  # bool, complex, object, str: refused
+        if wrong is not None:
+            return self._invalid(self._check(np.full(np.shape(u_c), math.nan), t), wrong)
         u = self._check(u_c, t)
         th = self.thrusters
         raw = th.B_pinv @ u
@@ -45,9 +49,9 @@ class PseudoInverseAllocator(Allocator):
             return self._invalid(u)
         return self._result(u, f_td, changed)
 
-    def _invalid(self, u: np.ndarray) -> AllocationResult:
+    def _invalid(self, u: np.ndarray, status: str | None = None) -> AllocationResult:
         th = self.thrusters
-        status = entry_status("u_c", u) or f"{INVALID_INPUT}: u_c: B⁺u_c is not finite"
+        status = status or entry_status("u_c", u) or f"{INVALID_INPUT}: u_c: B⁺u_c is not finite"
         f_td = np.clip(np.zeros(th.n_inputs), th.lower, th.upper)
         tau = th.B @ f_td
         residual = (u - tau) * th.actuated  # NaN where u_c is

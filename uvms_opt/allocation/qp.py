@@ -32,6 +32,7 @@ from scipy import sparse
 
 from ..exceptions import DimensionError, ParameterError
 from ..model.thrusters import ThrusterModel
+from ..qp.checks import dtype_status
 from ..qp.daqp_native import DaqpBoxModel
 from ..qp.solve import (
     DEFAULT_BACKEND,
@@ -213,7 +214,8 @@ class QPAllocator(Allocator):
     harness records each status.
 
     **Invalid input.** A u_c with a NaN or an infinite component, or of
-    norm above :data:`~uvms_opt.qp.MAX_ENTRY` (1e150), is not solved:
+    norm above :data:`~uvms_opt.qp.MAX_ENTRY` (1e150), or not of real numbers
+    (bool, complex, object, str), is not solved:
     ``status`` ``"invalid input: u_c: …"`` (naming the first such component,
     ``ok`` False) and the command is zero clipped to the call's box — the thrusters
     wind down, at most by the rate bound per call, stuck actuators at their
@@ -426,6 +428,11 @@ class QPAllocator(Allocator):
             command ``clip(B⁺u_c)``, or ``"invalid input: u_c: …"`` with the
             command zero clipped to the box (see the class notes).
         """
+        wrong = dtype_status("u_c", u_c)  # bool, complex, object, str: refused
+        if wrong is not None:
+            u = self._check(np.full(np.shape(u_c), math.nan), t)
+            lb, ub, _ = self._box(t)
+            return self._fallback(u, lb, ub, wrong, zero=True)
         u = self._check(u_c, t)
         lb, ub, bad = self._box(t)
         if not float(u @ u) <= _MAX_SQUARED:  # NaN, inf, or |u_c| > MAX_ENTRY

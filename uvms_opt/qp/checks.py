@@ -20,8 +20,9 @@ from numba import njit
 
 from ..exceptions import ArgumentTypeError
 
-__all__ = ["INVALID_INPUT", "LOWER", "MAGNITUDE", "MAX_ENTRY", "UPPER", "check_finite",
-           "dense_ok", "dense_violation", "entry_status", "first_out_of_range",
+__all__ = ["INVALID_INPUT", "LOWER", "MAGNITUDE", "MAX_ENTRY", "UPPER", "as_float64",
+           "check_convex", "check_dtypes", "check_finite", "dense_ok", "dense_violation",
+           "dtype_status", "entry_status", "first_out_of_range",
            "within_range"]  # fmt: skip
 
 INVALID_INPUT = "invalid input"
@@ -47,6 +48,13 @@ _ACCEPTED = {
 }  # fmt: skip
 _NONE_1 = np.zeros(0)
 _NONE_2 = np.zeros((0, 0))
+_REAL = "fiu"  # the dtype kinds of real numbers: float, int, unsigned int
+_FIELDS = ("P", "q", "G", "h", "A", "b", "lb", "ub")
+
+SYMMETRY_RTOL = 1e-9
+"""P is symmetric when every ``|P - Pᵀ|`` entry is at most this times max|P|."""
+PSD_RTOL = 1e-9
+"""P is positive semidefinite when its smallest eigenvalue is ≥ −PSD_RTOL·max|eig|."""
 
 
 @njit(cache=True)
@@ -172,6 +180,93 @@ def entry_status(name: str, values: np.ndarray, accepted: str = MAGNITUDE) -> st
     return f"{INVALID_INPUT}: {name}: {values[index]} at [{where}] ({accepted})"
 
 
+def dtype_status(name: str, value: Any) -> str | None:
+    """None if ``value`` holds real numbers (a float, int or unsigned dtype), else its status.
+
+    bool, complex, object and string data are refused: ``"invalid input: <name>:
+    expected real numbers, got dtype <dtype>"``. One attribute look-up for an
+    array (a scipy sparse matrix too); other values go through ``np.asarray``.
+    """
+    dtype = getattr(value, "dtype", None)
+    if not isinstance(dtype, np.dtype):
+        try:
+            dtype = np.asarray(value).dtype
+        except (TypeError, ValueError):
+            return f"{INVALID_INPUT}: {name}: expected real numbers, got {type(value).__name__}"
+    if dtype.kind in _REAL:
+        return None
+    return f"{INVALID_INPUT}: {name}: expected real numbers, got dtype {dtype}"
+
+
+def check_dtypes(problem: qpsolvers.Problem, initvals: np.ndarray | None = None) -> str | None:
+    """None if every array of the problem (and ``initvals``) holds real numbers.
+
+    Else the :func:`dtype_status` of the first that does not.
+    """
+    for name in _FIELDS:
+        value = getattr(problem, name)
+        if value is not None and getattr(value, "dtype", None) not in _FLOAT64:
+            found = dtype_status(f"problem.{name}", value)
+            if found is not None:
+                return found
+    return None if initvals is None else dtype_status("initvals", initvals)
+
+
+_FLOAT64 = (np.dtype(np.float64),)
+
+
+def as_float64(
+    problem: qpsolvers.Problem, initvals: np.ndarray | None = None
+) -> tuple[qpsolvers.Problem, np.ndarray | None]:
+    """The problem and warm start with every array as float64 (the same objects if they are).
+
+    Every backend then sees the same numbers (daqp takes float64 only; others
+    cast int data themselves). Call after :func:`check_dtypes`.
+    """
+    fields = {name: getattr(problem, name) for name in _FIELDS}
+    if all(v is None or getattr(v, "dtype", None) in _FLOAT64 for v in fields.values()):
+        cast = problem
+    else:
+        cast = qpsolvers.Problem(**{  # type: ignore[arg-type]
+            k: None if v is None else (v.astype(np.float64) if hasattr(v, "tocsc")
+                                       else np.asarray(v, dtype=np.float64))
+            for k, v in fields.items()
+        })  # fmt: skip
+    if initvals is not None and getattr(initvals, "dtype", None) not in _FLOAT64:
+        initvals = np.asarray(initvals, dtype=np.float64)
+    return cast, initvals
+
+
+def check_convex(P: Any) -> str | None:
+    """None if P (n, n) is symmetric positive semidefinite, else ``"invalid input: problem.P: …"``.
+
+    Symmetric: ``max|P − Pᵀ| ≤`` :data:`SYMMETRY_RTOL` ``· max|P|``; positive
+    semidefinite: smallest eigenvalue ``≥ −``:data:`PSD_RTOL` ``· max|eig|``
+    (``np.linalg.eigvalsh``). P finite and float64 (:func:`check_finite`,
+    :func:`as_float64`); a sparse P is densified.
+    """
+    a = P.toarray() if hasattr(P, "tocsc") else np.asarray(P)
+    if a.size == 0:
+        return None
+    scale = float(np.max(np.abs(a)))
+    skew = np.abs(a - a.T)
+    worst = float(np.max(skew))
+    if not worst <= SYMMETRY_RTOL * scale:
+        i, j = (int(k) for k in np.unravel_index(int(np.argmax(skew)), skew.shape))
+        return (
+            f"{INVALID_INPUT}: problem.P: not symmetric: |P - Pᵀ| = {worst:.3g} at [{i}, {j}]"
+            f" (<= {SYMMETRY_RTOL:.0e} max|P| = {SYMMETRY_RTOL * scale:.3g})"
+        )
+    eig = np.linalg.eigvalsh(a)
+    bound = -PSD_RTOL * float(np.max(np.abs(eig)))
+    if not eig[0] >= bound:
+        return (
+            f"{INVALID_INPUT}: problem.P: not positive semidefinite: smallest eigenvalue"
+            f" {eig[0]:.3g} (>= -{PSD_RTOL:.0e} max|eig| = {bound:.3g})"
+        )
+    return None
+
+
 def _values(value: Any, name: str) -> np.ndarray:
     """The stored numbers of an array argument (a sparse matrix's nonzeros) as floats."""
     data = value.data if hasattr(value, "tocsc") else value
@@ -219,11 +314,18 @@ def check_finite(problem: qpsolvers.Problem, initvals: np.ndarray | None = None)
     initvals
         None or the warm start (n,).
 
+    An array of bool, complex, object or string data is refused first
+    (:func:`check_dtypes`): ``"invalid input: problem.q: expected real numbers,
+    got dtype complex128"``.
+
     Raises
     ------
     ArgumentTypeError
-        An array argument that does not hold real numbers.
+        An array argument whose entries cannot be read as numbers.
     """
+    wrong = check_dtypes(problem, initvals)
+    if wrong is not None:
+        return wrong
     if _fast(problem, initvals):
         return None
     for name, accepted in _ACCEPTED.items():

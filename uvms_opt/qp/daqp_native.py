@@ -31,6 +31,7 @@ from .checks import (
     LOWER,
     MAX_ENTRY,
     UPPER,
+    as_float64,
     check_finite,
     dense_ok,
     dense_violation,
@@ -165,7 +166,11 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
         solvable, lb, ub, bupper, blower = _prepare(problem.P, problem.q, G, h, lb, ub, n_box)
     except Exception as exc:  # not arrays numba takes: name a malformed argument, else report
         check_problem(problem, tolerance=tolerance)
-        status = check_finite(problem) or f"failed: daqp: {type(exc).__name__}: {exc}"
+        invalid = check_finite(problem)
+        cast, _ = as_float64(problem)
+        if invalid is None and cast is not problem:  # int data: solved as float64
+            return solve_daqp(cast, tolerance)
+        status = invalid or f"failed: daqp: {type(exc).__name__}: {exc}"
         return QPResult(None, status.splitlines()[0], "daqp", _since(t0))
     if not solvable:
         check_problem(problem, tolerance=tolerance)
@@ -178,6 +183,12 @@ def solve_daqp(problem: qpsolvers.Problem, tolerance: float = 1e-6) -> QPResult:
         )
     except Exception as exc:  # the solver's failure is reported (as uvms_opt.qp.solve)
         check_problem(problem, tolerance=tolerance)  # ... unless the problem is malformed
+        invalid = check_finite(problem)  # complex data pass the compiled check
+        if invalid is not None:
+            return QPResult(None, invalid, "daqp", _since(t0))
+        cast, _ = as_float64(problem)
+        if cast is not problem:  # int (or float32) data: daqp takes float64 only
+            return solve_daqp(cast, tolerance)
         return QPResult(None, f"failed: {type(exc).__name__}: {exc}", "daqp", _since(t0))
     elapsed = _since(t0)
     if flag <= 0:

@@ -10,8 +10,9 @@ problem or warm start of inconsistent shapes or types, options the backend
 does not take (:func:`check_problem`). A solve that fails or finds the
 problem infeasible is *reported* in the :class:`QPResult` (``status``), never
 raised and never silently replaced; so is data no solver can be trusted with
-(NaN, an infinite or huge matrix entry: ``"invalid input: <argument>: …"``,
-:func:`~.checks.check_finite`). ``"optimal"`` always means a finite x within
+(NaN, an infinite or huge matrix entry, data that are not real numbers, a P
+not symmetric positive semidefinite: ``"invalid input: <argument>: …"``,
+:mod:`.checks`). ``"optimal"`` always means a finite x within
 ``tolerance`` of every constraint.
 """
 
@@ -27,7 +28,16 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import ArgumentTypeError, DimensionError, ParameterError, SolverNotAvailable
-from .checks import INVALID_INPUT, MAX_ENTRY, check_finite, dense_violation, entry_status
+from .checks import (
+    INVALID_INPUT,
+    MAX_ENTRY,
+    as_float64,
+    check_convex,
+    check_dtypes,
+    check_finite,
+    dense_violation,
+    entry_status,
+)
 
 __all__ = [
     "DEFAULT_BACKEND",
@@ -270,7 +280,10 @@ def solve(
         ``"optimal"`` only for a finite x within ``tolerance`` of every
         constraint; data with NaN (or an infinite or huge entry where none is
         accepted) is not handed to the backend: ``"invalid input: …"``
-        (:func:`~.checks.check_finite`).
+        (:func:`~.checks.check_finite`); so is data that are not real numbers
+        (bool, complex, object, str: :func:`~.checks.check_dtypes`) and a P
+        not symmetric positive semidefinite (:func:`~.checks.check_convex`).
+        Int data are solved as float64.
 
     Raises
     ------
@@ -283,7 +296,10 @@ def solve(
     check_backend(backend)
     check_problem(problem, initvals, tolerance, options)
     t0 = time.perf_counter()
-    invalid = check_finite(problem, initvals)
+    invalid = check_dtypes(problem, initvals)
+    if invalid is None:
+        problem, initvals = as_float64(problem, initvals)
+        invalid = check_finite(problem, initvals) or check_convex(problem.P)
     if invalid is not None:
         return QPResult(None, invalid, backend, _elapsed(t0))
     opts = {**_OPTIONS.get(backend, {}), **(options or {})}

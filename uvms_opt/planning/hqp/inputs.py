@@ -20,11 +20,23 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...exceptions import ArgumentTypeError, DimensionError
-from ...qp.checks import INVALID_INPUT, entry_status, first_out_of_range
+from ...qp.checks import INVALID_INPUT, dtype_status, entry_status, first_out_of_range
 from .solve import _EMPTY, HQPResult, _Outcome
 from .stack import Level, TaskStack
 
-__all__ = ["refused", "refused_step", "screen"]
+__all__ = ["as_real", "refused", "refused_step", "screen"]
+
+_REAL = "fiu"  # the dtype kinds of real numbers: float, int, unsigned int
+
+
+def as_real(value: object) -> np.ndarray:
+    """``value`` as a float array when it holds real numbers, else as it is (for :func:`screen`).
+
+    Casting complex, bool or string data to float would drop an imaginary
+    part or read ``"1"`` as 1: they are left for :func:`screen` to refuse.
+    """
+    a = np.asarray(value)
+    return a.astype(float) if a.dtype.kind in _REAL and a.dtype != np.float64 else a
 
 
 def screen(
@@ -38,7 +50,8 @@ def screen(
     """None if the step's inputs are numbers, else the ``"invalid input: …"`` status.
 
     ξ, ζ_prev, δ̂ (size,) must lie within ±:data:`~uvms_opt.qp.MAX_ENTRY`
-    (None: zero), t be finite. One compiled pass answers for valid inputs;
+    (None: zero) and hold real numbers (not bool, complex, object, str), t be
+    a finite time (not a bool). One compiled pass answers for valid inputs;
     the first offending argument (``xi_name`` for ξ) and entry are named
     otherwise.
 
@@ -52,13 +65,21 @@ def screen(
     zp = _ZERO if zeta_prev is None else zeta_prev
     dh = _ZERO if delta_hat is None else delta_hat
     try:  # the usual case: 1-D float arrays of numbers
-        if (first_out_of_range(xi, zp, dh) == 0 and math.isfinite(t)
+        if (xi.dtype.kind in _REAL and zp.dtype.kind in _REAL and dh.dtype.kind in _REAL
+                and not isinstance(t, bool | np.bool_)
+                and first_out_of_range(xi, zp, dh) == 0 and math.isfinite(t)
                 and (zeta_prev is None or zp.shape[0] == size)
                 and (delta_hat is None or dh.shape[0] == size)):  # fmt: skip
             return None
     except Exception:  # not what the compiled pass takes: checked and named below
         pass
+    for name, value in ((xi_name, xi), ("zeta_prev", zeta_prev), ("delta_hat", delta_hat)):
+        wrong = None if value is None else dtype_status(name, value)
+        if wrong is not None:
+            return wrong
     zp, dh = _rates(size, zeta_prev, delta_hat)
+    if isinstance(t, bool | np.bool_):
+        return f"{INVALID_INPUT}: t: {t} (a finite time [s], not a bool)"
     try:
         t_ok = math.isfinite(t)
     except TypeError as exc:
@@ -101,7 +122,8 @@ def refused_step(
     are not numbers (the fallback documented in
     :meth:`~.planner.HierarchicalPlanner.step`).
     """
-    zp = None if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
+    real = zeta_prev is not None and dtype_status("zeta_prev", zeta_prev) is None
+    zp = np.asarray(zeta_prev, dtype=float) if real else None
     keep = zp is not None and zp.shape == (size,) and entry_status("zeta_prev", zp) is None
     x = zp[coordinates] if keep and zp is not None else np.zeros(coordinates.shape[0])
     return refused(names, coordinates, size, x, status)

@@ -38,7 +38,7 @@ from ..tasks import (
     actuator_scaling,
 )
 from .checks import check_levels, check_limits
-from .inputs import refused_step, screen
+from .inputs import as_real, refused_step, screen
 from .plan import HQPPlan, _Log
 from .settings import HQPSettings, SolverSettings, hqp_metric
 from .shipped import shipped_stack
@@ -292,7 +292,7 @@ class HierarchicalPlanner(KinematicPlanner):
         ζ_prev if valid, else zero (:mod:`.inputs`). ``"optimal"`` is only
         ever a finite ζ.
         """
-        xi = np.asarray(xi, dtype=float)
+        xi = as_real(xi)  # complex, bool, str are left for screen to refuse
         if xi.shape != (self.model.n_dof,):
             raise DimensionError("xi", (self.model.n_dof,), xi.shape)
         invalid = screen(self.model.n_dof, xi, "xi_hat", t, zeta_prev, delta_hat)
