@@ -1,117 +1,467 @@
-"""Tune each method's estimator (and the proposed method's T and ρ_max) for its own best result.
+"""Fair tuning of each method family on a training campaign, for the evaluation campaigns.
 
-Run: ``python analysis/tune_methods.py [--scenario line|circle|all] [--out FILE]``.
-The shared gains k1, k2 (and K_E) stay as in the scenario for every method
-(the fair comparison of issue 5); what each method may tune is its own
-disturbance estimation:
+Run (docs/robustness.md, *Tuning*)::
 
-* proposed / idc: the EKF's ``augment`` (a disturbance state for an unbiased
-  state estimate) with its ``disturbance_channels`` (all, or the payload's:
-  heave, pitch, joints) and ``disturbance_time``, ``model_error`` (Q), IDC's T,
-  the fuzzy ρ_max;
-* hinf_ekf: the EKF's ``model_error``, the random walk's ``disturbance_time``
-  and ``disturbance_channels``.
+    python analysis/tune_methods.py --scenario line [--seed 101] [--workers 2] \
+        [--campaigns out/campaigns] [--data docs/data/tuning]
 
-The criterion is IAE_pos + IAE_ori·(1 m) (the paper's two tracking metrics,
-orientation weighted by a 1 m lever) among the settings whose demand B⁺u_c
-never leaves the actuator bounds (the paper's claim for its method) and, for
-the proposed method, with its fuzzy term on (ρ_max > 0); the table
-printed (and written with ``--out``) lists every setting.
+Every family gets the same budget and the same rules:
+
+* **Settings.** ``N_SETTINGS`` settings per family, a balanced design over the
+  family's axes (each axis's levels appear equally often, the columns shuffled
+  with a fixed seed; no two settings alike). proposed: the EKF (no disturbance
+  state, one on the payload's channels, one on all), its random walk's
+  ``disturbance_time`` and ``model_error``, IDC's T, the fuzzy ρ_max > 0; idc: the
+  same without the fuzzy term; hinf_ekf: its own filter (``[estimator.hinf_ekf]``
+  ``disturbance_channels``, ``disturbance_time``, ``model_error``) and its own
+  weights Q = diag(q_e I, q_edot I), R = r I and γ (``[controller.hinf]``; γ as a
+  multiple of √r, the least γ the Riccati equation admits). The shared gains
+  k1, k2, K_E are the scenario's for every family.
+* **Training draws.** A campaign seeded ``--seed`` (the evaluation campaigns use
+  other seeds: :data:`EVALUATION_SEEDS`), the default draws of
+  docs/robustness.md. Successive halving: every setting on draws 0..9, the best
+  third of each family on draws 10..29 too.
+* **Choice.** A setting qualifies when its demand stays within the bounds
+  (±60 N / ±3 N·m) on ≥ 95 % of its training runs; among the qualified the least
+  median of IAE_pos + (1 m)·IAE_ori wins. If none qualifies, the highest
+  within-bounds fraction wins, then the criterion (reported as a finding).
+* **Edges.** While the chosen setting lies at the lowest or highest level of a
+  numeric axis (one that has an effect in it), the setting one level further out
+  on that axis is run on all 30 draws (counted in the budget; a level the
+  scenario's schema refuses is not run), at most ``MAX_ROUNDS`` rounds.
+
+Writes ``<data>/<scenario>.json`` (every setting's training summary, the chosen
+settings, seeds and budget) and the settings files of the evaluation campaigns
+(``uvms-opt campaign --settings``): ``<data>/<scenario>_eval.json`` (proposed_c1,
+proposed_c2, proposed_hqp_qp, idc_c1, hinf_ekf_c1) and ``<data>/<scenario>_qp.json``
+(proposed_c1, proposed_c1_qp, proposed_hqp_qp). proposed_c2, proposed_c1_qp and
+proposed_hqp_qp run the proposed controller: they take the proposed family's setting.
 """
 
+from __future__ import annotations
+
 import argparse
-import json
+import math
 import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from uvms_opt.campaign import LocalExecutor, run_campaign
+from uvms_opt.exceptions import ParameterError
 from uvms_opt.io import atomic_write_json
-from uvms_opt.sim import load, metrics, simulate
+from uvms_opt.planning.config import merge_scenario
+from uvms_opt.sim import load
+from uvms_opt.sim.scenario import Scenario
 
+N_SETTINGS = 27
+STAGE_DRAWS = (10, 30)  # draws 0..9 for every setting; 0..29 for the best third
+KEEP = 1 / 3
+QUALIFY = 0.95
+MAX_ROUNDS = 3
+DESIGN_SEED = 16
+TRAINING_SEED = 101
+EVALUATION_SEEDS = {"line": 1, "circle": 2, "tight": 3, "fault": 4}
 PAYLOAD_CHANNELS = ["z", "theta", "q1", "q2", "q3"]  # where a payload at the end-effector acts
-PROPOSED_SETTINGS: list[dict[str, Any]] = [
-    {"augment": False, "model_error": me, "T": T, "rho_max": r}
-    for me in (0.1, 0.3, 1.0) for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
-] + [
-    {"augment": True, "disturbance_channels": ch, "disturbance_time": td, "model_error": me,
-     "T": T, "rho_max": r}
-    for ch in ("all", PAYLOAD_CHANNELS) for td in (5.0, 60.0) for me in (0.1, 0.3, 1.0)
-    for T in (0.1, 0.2, 0.4) for r in (0.0, 0.01, 0.03, 0.1, 0.3)
-]  # fmt: skip
-HINF_SETTINGS: list[dict[str, Any]] = [
-    {"disturbance_channels": ch, "model_error": me, "disturbance_time": td}
-    for ch in ("all", PAYLOAD_CHANNELS) for me in (0.1, 0.3, 1.0)
-    for td in (1.0, 5.0, 20.0, 60.0)
-]  # fmt: skip
+FILTERS: dict[str, dict[str, Any]] = {  # the EKF's disturbance state
+    "plain": {"augment": False},
+    "payload": {"augment": True, "disturbance_channels": PAYLOAD_CHANNELS},
+    "all": {"augment": True, "disturbance_channels": "all"},
+}
 
 
-def _changes(setting: dict[str, Any], controller: str) -> dict[str, Any]:
-    keys = ("augment", "model_error", "disturbance_time", "disturbance_channels")
-    est = {k: setting[k] for k in keys if k in setting}
-    if controller == "hinf_ekf":  # the baseline's own filter is its [estimator.hinf_ekf] table
-        est = {"hinf_ekf": est}
-    ctrl: dict[str, Any] = {}
-    if "T" in setting:
-        ctrl["T"] = setting["T"]
-    if "rho_max" in setting:
-        r = setting["rho_max"]
-        ctrl["fuzzy"] = {"rho_max": [r, r, r, 0.0, r, r, r, r, r]}
+@dataclass(frozen=True)
+class Axis:
+    """One tuned parameter: categorical ``values``, or geometric levels base·ratio^k."""
+
+    name: str
+    values: tuple[Any, ...] = ()
+    base: float = 1.0
+    ratio: float = 1.0
+    levels: tuple[int, ...] = ()
+
+    @property
+    def numeric(self) -> bool:
+        """Whether the axis is geometric (else categorical)."""
+        return not self.values
+
+    def value(self, level: int) -> Any:
+        """The parameter's value at ``level`` (6 significant digits)."""
+        if not self.numeric:
+            return self.values[level]
+        return float(f"{self.base * self.ratio**level:.6g}")
+
+    def grid(self) -> tuple[int, ...]:
+        """The design's levels (indices into ``values`` for a categorical axis)."""
+        return self.levels if self.numeric else tuple(range(len(self.values)))
+
+
+_TD = Axis("disturbance_time", base=60.0, ratio=3.0, levels=(-2, -1, 0, 1))  # [s]
+_ME = Axis("model_error", base=0.3, ratio=3.0, levels=(-1, 0, 1))  # [-]
+_T = Axis("T", base=0.2, ratio=2.0, levels=(-1, 0, 1))  # [s]
+_RHO = Axis("rho_max", base=0.01, ratio=3.0, levels=(-1, 0, 1))  # [N, N·m]
+FAMILIES: dict[str, tuple[str, str, tuple[Axis, ...]]] = {  # family: method, tag prefix, axes
+    "proposed": ("proposed_c1", "p", (Axis("filter", tuple(FILTERS)), _TD, _ME, _T, _RHO)),
+    "idc": ("idc_c1", "i", (Axis("filter", tuple(FILTERS)), _TD, _ME, _T)),
+    "hinf_ekf": (
+        "hinf_ekf_c1",
+        "h",
+        (
+            Axis("disturbance_channels", ("payload", "all")),
+            _TD,
+            _ME,
+            Axis("q_e", base=4.0, ratio=4.0, levels=(-1, 0, 1)),
+            Axis("q_edot", base=1.0, ratio=4.0, levels=(-1, 0, 1)),
+            Axis("r", base=1.0, ratio=4.0, levels=(-1, 0, 1)),
+            Axis("gamma_over_sqrt_r", base=2.0, ratio=1.6, levels=(-1, 0, 1)),
+        ),
+    ),
+}
+
+
+def values_of(axes: tuple[Axis, ...], levels: dict[str, int]) -> dict[str, Any]:
+    """A setting's parameter values (axis name → value)."""
+    return {a.name: a.value(levels[a.name]) for a in axes}
+
+
+def changes_of(family: str, v: dict[str, Any]) -> dict[str, Any]:
+    """A setting's scenario changes (the ``--settings`` entry of its method)."""
+    if family == "hinf_ekf":
+        ch = PAYLOAD_CHANNELS if v["disturbance_channels"] == "payload" else "all"
+        r = v["r"]
+        return {
+            "estimator": {
+                "hinf_ekf": {
+                    "disturbance_channels": ch,
+                    "model_error": v["model_error"],
+                    "disturbance_time": v["disturbance_time"],
+                }
+            },
+            "controller": {
+                "hinf": {
+                    "q_e": v["q_e"],
+                    "q_edot": v["q_edot"],
+                    "r": r,
+                    "gamma": float(f"{v['gamma_over_sqrt_r'] * math.sqrt(r):.6g}"),
+                }
+            },
+        }
+    est = {**FILTERS[v["filter"]], "model_error": v["model_error"]}
+    if v["filter"] != "plain":
+        est["disturbance_time"] = v["disturbance_time"]
+    ctrl: dict[str, Any] = {"T": v["T"]}
+    if family == "proposed":
+        r = v["rho_max"]
+        ctrl["fuzzy"] = {"rho_max": [r, r, r, 0.0, r, r, r, r, r]}  # roll: none (the scenario's)
     return {"estimator": est, "controller": ctrl}
 
 
-def _score(m: dict[str, float]) -> float:
-    return m["iae_pos"] + m["iae_ori"]
+def has_effect(axis: Axis, v: dict[str, Any]) -> bool:
+    """Whether ``axis`` changes anything in a setting of values ``v``."""
+    return not (axis.name == "disturbance_time" and v.get("filter") == "plain")
 
 
-def tune(scenario: str, method: str, settings: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    rows = []
-    for i, setting in enumerate(settings, 1):
-        controller = "hinf_ekf" if method == "hinf_ekf" else "proposed"
-        sc = load(scenario, _changes(setting, controller))
-        r = simulate(sc, "c1", controller)
-        m = metrics(r)
-        row = {
-            **setting,
-            "status": r.status,
-            **{
-                k: m[k]
-                for k in (
-                    "iae_pos",
-                    "iae_ori",
-                    "energy",
-                    "time_at_bound",
-                    "max_thrust_demand",
-                    "sim_s",
-                )
-            },
+def design(axes: tuple[Axis, ...], n: int, seed: int) -> list[dict[str, int]]:
+    """``n`` distinct settings (axis → level), each axis's levels equally often."""
+    rng = np.random.default_rng(seed)
+    for _ in range(1000):
+        cols = {}
+        for a in axes:
+            g = list(a.grid())
+            col = (g * (n // len(g) + 1))[:n]
+            rng.shuffle(col)
+            cols[a.name] = col
+        rows = [{a.name: int(cols[a.name][i]) for a in axes} for i in range(n)]
+        if len({tuple(r.values()) for r in rows}) == n:
+            return rows
+    raise RuntimeError("no design of distinct settings found")  # pragma: no cover
+
+
+def valid(sc: Scenario, changes: dict[str, Any]) -> str | None:
+    """None if the scenario's schema accepts ``changes``, else its one-line reason."""
+    try:
+        Scenario.from_table(merge_scenario(sc.table, changes))
+    except ParameterError as exc:
+        return str(exc)
+    return None
+
+
+def key(s: dict[str, Any]) -> tuple[float, ...]:
+    """The selection key of a setting's training summary (lower is better)."""
+    if s["qualified"]:
+        return (0.0, 0.0, s["criterion"])
+    return (1.0, -s["within_bounds"], s["criterion"])
+
+
+def summarize_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """n, within-bounds fraction, qualified, median criterion, medians of its parts."""
+    ok = [r for r in rows if r["status"] not in ("failed", "diverged")]
+    crit = [r["iae_pos"] + 1.0 * r["iae_ori"] if r in ok else math.inf for r in rows]
+    within = sum(bool(r["within_bounds"]) for r in rows) / len(rows)
+    med = lambda k: float(np.median([r[k] for r in ok])) if ok else None  # noqa: E731
+    return {
+        "n": len(rows),
+        "failed": len(rows) - len(ok),
+        "within_bounds": within,
+        "qualified": within >= QUALIFY,
+        "criterion": float(np.median(crit)),
+        "iae_pos": med("iae_pos"),
+        "iae_ori": med("iae_ori"),
+        "energy": med("energy"),
+        "max_thrust_demand_median": med("max_thrust_demand"),
+        "max_thrust_demand_worst": max((r["max_thrust_demand"] for r in ok), default=None),
+    }
+
+
+class Tuner:
+    """The training campaign of one scenario: settings, stages, edge extensions."""
+
+    def __init__(self, scenario: str, seed: int, out: Path, workers: int) -> None:
+        self.name, self.seed, self.out = scenario, seed, out
+        self.sc = load(scenario)
+        self.ex = LocalExecutor(workers)
+        self.settings: dict[str, dict[str, Any]] = {}  # label → record
+        self.refused: list[dict[str, Any]] = []  # extensions the schema refuses
+        self.n_runs = 0
+        self.wall = 0.0
+
+    def add(self, family: str, tag: str, levels: dict[str, int], stage: str) -> str | None:
+        """Register a setting; its label, or None when the schema refuses it."""
+        method, _, axes = FAMILIES[family]
+        label = f"{method}@{tag}"
+        v = values_of(axes, levels)
+        changes = changes_of(family, v)
+        reason = valid(self.sc, changes)
+        if reason is not None:
+            print(f"# {label} {v}: not run, {reason}", flush=True)
+            if not any(r["label"] == label and r["values"] == v for r in self.refused):
+                self.refused.append({"label": label, "values": v, "reason": reason})
+            return None
+        self.settings[label] = {
+            "family": family,
+            "tag": tag,
+            "stage": stage,
+            "levels": levels,
+            "values": v,
+            "changes": changes,
         }
-        row["score"] = _score(m)
-        print(f"[{i}/{len(settings)}] {json.dumps(row)}", flush=True)
-        rows.append(row)
-    return rows
+        return label
+
+    def run(self, labels: list[str], n_draws: int, what: str) -> None:
+        """Run ``labels`` on draws 0..n_draws−1; summarize each into its record."""
+        print(f"# {self.name}: {what}: {len(labels)} settings × {n_draws} draws", flush=True)
+        t0 = time.perf_counter()
+        res = run_campaign(
+            self.sc,
+            labels,
+            n_draws,
+            self.ex,
+            self.out,
+            progress=True,
+            seed=self.seed,
+            settings={k: self.settings[k]["changes"] for k in labels},
+            pairs=[],
+            figures=False,
+        )
+        self.wall += time.perf_counter() - t0
+        self.n_runs += res.n_run
+        for label in labels:
+            s = summarize_rows([r for r in res.rows if r["method"] == label])
+            self.settings[label]["training"] = s
+            print(
+                f"{label} {self.settings[label]['values']} within={s['within_bounds']:.2f} "
+                f"criterion={s['criterion']:.4f}",
+                flush=True,
+            )
+
+    def best(self, family: str, n_draws: int) -> str:
+        """The family's best setting among those run on ``n_draws`` draws."""
+        cands = [
+            k
+            for k, s in self.settings.items()
+            if s["family"] == family and s.get("training", {}).get("n") == n_draws
+        ]
+        return min(cands, key=lambda k: key(self.settings[k]["training"]))
+
+    def tune(self) -> dict[str, Any]:
+        """Stage 1, stage 2, the edge rounds; the tuning record."""
+        finals: list[str] = []
+        for family, (_, prefix, axes) in FAMILIES.items():
+            for i, levels in enumerate(design(axes, N_SETTINGS, DESIGN_SEED)):
+                self.add(family, f"{prefix}{i:02d}", levels, "design")
+        self.run(list(self.settings), STAGE_DRAWS[0], f"stage 1 (draws 0..{STAGE_DRAWS[0] - 1})")
+        keep = math.ceil(N_SETTINGS * KEEP)
+        for family in FAMILIES:
+            fam = [k for k, s in self.settings.items() if s["family"] == family]
+            finals += sorted(fam, key=lambda k: key(self.settings[k]["training"]))[:keep]
+        self.run(finals, STAGE_DRAWS[1], f"stage 2: the best {keep} of each family")
+        rounds = {f: 0 for f in FAMILIES}
+        for r in range(MAX_ROUNDS):
+            new: list[str] = []
+            for family, (_, prefix, axes) in FAMILIES.items():
+                chosen = self.settings[self.best(family, STAGE_DRAWS[1])]
+                seen = {
+                    tuple(s["levels"].items())
+                    for s in self.settings.values()
+                    if s["family"] == family
+                }
+                added = False
+                for a in axes:
+                    if not a.numeric or not has_effect(a, chosen["values"]):
+                        continue
+                    used = [
+                        s["levels"][a.name] for s in self.settings.values() if s["family"] == family
+                    ]
+                    lv = chosen["levels"][a.name]
+                    for step, edge in ((-1, min(used)), (1, max(used))):
+                        if lv != edge:
+                            continue
+                        levels = {**chosen["levels"], a.name: lv + step}
+                        if tuple(levels.items()) in seen:
+                            continue
+                        n_ext = sum(
+                            s["stage"] == "edge"
+                            for s in self.settings.values()
+                            if s["family"] == family
+                        )
+                        label = self.add(family, f"{prefix}x{n_ext:02d}", levels, "edge")
+                        if label is not None:
+                            new.append(label)
+                            added = True
+                rounds[family] += added
+            if not new:
+                break
+            self.run(new, STAGE_DRAWS[1], f"edge round {r + 1}")
+        chosen = {f: self.best(f, STAGE_DRAWS[1]) for f in FAMILIES}
+        for f, label in chosen.items():
+            s = self.settings[label]
+            print(f"# chosen {f}: {label} {s['values']} {s['training']}", flush=True)
+        return self._record(chosen, rounds)
+
+    def _record(self, chosen: dict[str, str], rounds: dict[str, int]) -> dict[str, Any]:
+        budget = {}
+        for f in FAMILIES:
+            fam = [s for s in self.settings.values() if s["family"] == f]
+            budget[f] = {
+                "settings": len(fam),
+                "design": sum(s["stage"] == "design" for s in fam),
+                "edge": sum(s["stage"] == "edge" for s in fam),
+                "edge_rounds": rounds[f],
+                "runs": sum(s["training"]["n"] for s in fam if "training" in s),
+            }
+        on_edge = {}
+        for f, label in chosen.items():
+            s, axes = self.settings[label], FAMILIES[f][2]
+            fam = [x for x in self.settings.values() if x["family"] == f]
+            on_edge[f] = [
+                a.name
+                for a in axes
+                if a.numeric
+                and has_effect(a, s["values"])
+                and s["levels"][a.name]
+                in (min(x["levels"][a.name] for x in fam), max(x["levels"][a.name] for x in fam))
+            ]
+        return {
+            "scenario": self.name,
+            "command": f"python analysis/tune_methods.py --scenario {self.name} --seed {self.seed}",
+            "training": {
+                "seed": self.seed,
+                "vary": {},
+                "stage_draws": list(STAGE_DRAWS),
+                "keep": KEEP,
+                "campaign": str(self.out),
+            },
+            "evaluation_seeds": EVALUATION_SEEDS,
+            "rule": {
+                "qualify_within_bounds": QUALIFY,
+                "criterion": "median of iae_pos + 1 m * iae_ori over the training runs",
+                "no_qualified": "the highest within-bounds fraction, then the criterion",
+                "edges": f"one level outward on a numeric axis at its edge, <= {MAX_ROUNDS} "
+                "rounds, on all stage-2 draws",
+            },
+            "n_settings": N_SETTINGS,
+            "design_seed": DESIGN_SEED,
+            "axes": {
+                f: [
+                    {"name": a.name, "values": list(a.values)}
+                    if not a.numeric
+                    else {
+                        "name": a.name,
+                        "base": a.base,
+                        "ratio": a.ratio,
+                        "levels": list(a.levels),
+                    }
+                    for a in axes
+                ]
+                for f, (_, _, axes) in FAMILIES.items()
+            },
+            "budget": budget,
+            "refused_extensions": self.refused,
+            "runs": self.n_runs,
+            "wall_s": self.wall,
+            "chosen": {
+                f: {
+                    "label": label,
+                    "values": self.settings[label]["values"],
+                    "changes": self.settings[label]["changes"],
+                    "training": self.settings[label]["training"],
+                    "qualified": self.settings[label]["training"]["qualified"],
+                    "any_qualified": any(
+                        s["training"]["qualified"]
+                        for s in self.settings.values()
+                        if s["family"] == f and "training" in s
+                    ),
+                    "on_edge_after_extension": on_edge[f],
+                }
+                for f, label in chosen.items()
+            },
+            "settings": self.settings,
+        }
+
+
+def settings_files(record: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The evaluation campaigns' ``--settings`` files of a tuning record."""
+    c = {f: v["changes"] for f, v in record["chosen"].items()}
+    p = c["proposed"]
+    return {
+        "eval": {
+            "proposed_c1": p,
+            "hinf_ekf_c1": c["hinf_ekf"],
+            "proposed_c2": p,
+            "idc_c1": c["idc"],
+            "proposed_hqp_qp": p,
+        },
+        "qp": {"proposed_c1": p, "proposed_c1_qp": p, "proposed_hqp_qp": p},
+    }
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="line")
-    parser.add_argument("--out", help="write the rows as JSON")
+    parser.add_argument("--scenario", default="line", choices=["line", "circle"])
+    parser.add_argument("--seed", type=int, default=TRAINING_SEED, help="training campaign seed")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--campaigns", default="out/campaigns", help="campaign folders' parent")
+    parser.add_argument("--data", default="docs/data/tuning", help="where the JSON files go")
     args = parser.parse_args()
-    scenarios = ["line", "circle"] if args.scenario == "all" else [args.scenario]
-    out: dict[str, Any] = {}
-    for sc in scenarios:
-        for method, grid in (("proposed", PROPOSED_SETTINGS), ("hinf_ekf", HINF_SETTINGS)):
-            print(f"# {sc} {method}", flush=True)
-            rows = tune(sc, method, grid)
-            # "proposed" includes its fuzzy term (ρ_max > 0; ρ_max = 0 is the idc ablation)
-            ok = [
-                r
-                for r in rows
-                if r["status"] == "ok" and r["time_at_bound"] == 0.0 and r.get("rho_max", 1.0) > 0
-            ]
-            best = min(ok or rows, key=lambda r: r["score"])
-            print(f"# best {sc} {method}: {json.dumps(best)}", flush=True)
-            out[f"{sc}/{method}"] = {"rows": rows, "best": best}
-    if args.out:
-        atomic_write_json(args.out, out)
+    if args.seed in EVALUATION_SEEDS.values():
+        parser.error(f"--seed {args.seed} is an evaluation seed {EVALUATION_SEEDS}")
+    out = Path(args.campaigns) / f"tune_{args.scenario}"
+    tuner = Tuner(args.scenario, args.seed, out, args.workers)
+    try:
+        record = tuner.tune()
+    finally:
+        tuner.ex.close()
+    data = Path(args.data)
+    atomic_write_json(data / f"{args.scenario}.json", record)
+    for name, s in settings_files(record).items():
+        atomic_write_json(data / f"{args.scenario}_{name}.json", s)
+    print(
+        f"# wrote {data}/{args.scenario}.json, {args.scenario}_eval.json, "
+        f"{args.scenario}_qp.json; {record['runs']} runs in {record['wall_s']:.0f} s"
+    )
     return 0
 
 

@@ -17,10 +17,12 @@ from .draws import (
 )
 from .executors import DaskExecutor, Executor, LocalExecutor, SerialExecutor, executor_for
 from .runner import CampaignResult, run_campaign, run_task
+from .settings import SECTIONS, load_settings, method_of, validate_settings
 from .summary import SUMMARY_METRICS, describe, paired, summarize
 from .table import read_table
 
 __all__ = [
+    "SECTIONS",
     "SUMMARY_METRICS",
     "VARIABLES",
     "CampaignResult",
@@ -35,6 +37,8 @@ __all__ = [
     "draw",
     "draws",
     "executor_for",
+    "load_settings",
+    "method_of",
     "paired",
     "parse_distribution",
     "parse_vary",
@@ -42,4 +46,5 @@ __all__ = [
     "run_campaign",
     "run_task",
     "summarize",
+    "validate_settings",
 ]

@@ -5,6 +5,11 @@ runs the (draw, method) pairs not yet finished on the executor, writes each
 finished run atomically as ``DIR/runs/<index>_<method>.json`` (a record that
 ``uvms-opt simulate --scenario`` repeats exactly), then assembles the table
 from the run files and summarizes it (docs/robustness.md).
+
+A method may carry its own scenario changes (``settings``: method label →
+changes of its ``controller``, ``estimator`` or ``planner`` tables, :mod:`~.settings`),
+merged before the draw's; a label ``<method>@<tag>`` runs ``<method>`` under
+another name, so that one campaign holds several settings of one method.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from ..sim.metrics import METRIC_UNITS
 from ..sim.scenario import Scenario
 from .draws import Distribution, Draw, draws
 from .executors import Executor, LocalExecutor
+from .settings import method_of, validate_settings
 from .table import arrow_table, make_row, write_table
 
 __all__ = ["CampaignResult", "run_campaign", "run_task"]
@@ -34,6 +40,7 @@ except ImportError:  # pragma: no cover - without it SIGINT raises KeyboardInter
 
     def _interrupt_check() -> None:
         return None
+
 
 SPEC_FILE = "campaign.json"
 RUNS = "runs"
@@ -78,8 +85,9 @@ def _run_name(index: int, method: str) -> str:
 def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one (draw, method) in this process: its outcome, never an exception.
 
-    ``task`` holds ``table`` (the draw's whole scenario table) and ``method``
-    (``<controller>_<planner>[_<allocator>]``). Returns ``status``,
+    ``task`` holds ``table`` (the draw's whole scenario table, the method's
+    settings merged in) and ``method`` (``<controller>_<planner>[_<allocator>]``,
+    optionally ``@<tag>``). Returns ``status``,
     ``message``, ``metrics`` (NaN for a run that raised, status ``failed``).
     """
     from ..sim import build_method, metrics
@@ -88,7 +96,7 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         scenario = Scenario.from_table(task["table"])
-        controller, planner, allocator = parse_method(task["method"])
+        controller, planner, allocator = parse_method(method_of(task["method"]))
         result = build_method(scenario, planner, controller, allocator).run()
         values = metrics(result)
         status, message = result.status, result.message
@@ -105,20 +113,34 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
 def _components(method: str) -> dict[str, str]:
     from ..sim.compare import parse_method
 
-    controller, planner, allocator = parse_method(method)
+    controller, planner, allocator = parse_method(method_of(method))
     return {"planner": planner, "controller": controller, "allocator": allocator,
             "estimator": "ekf"}  # fmt: skip
 
 
 def _spec(scenario: Scenario, methods: Sequence[str], seed: int,
-          vary: Mapping[str, Distribution]) -> dict[str, Any]:  # fmt: skip
+          vary: Mapping[str, Distribution],
+          settings: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:  # fmt: skip
     return {
         "format": _FORMAT,
         "scenario": dict(scenario.table),
         "methods": list(methods),
         "seed": seed,
         "vary": {k: str(v) for k, v in sorted(vary.items())},
+        "settings": {m: settings[m] for m in methods if m in settings},
     }
+
+
+def _merged_spec(out: Path, spec: dict[str, Any]) -> dict[str, Any]:
+    """``spec`` with the methods (and their settings) of earlier calls on ``out`` kept."""
+    path = out / SPEC_FILE
+    if not path.is_file():
+        return spec
+    old = read_json(path, "out")
+    methods = list(dict.fromkeys([*old.get("methods", []), *spec["methods"]]))
+    settings = {**old.get("settings", {}), **spec["settings"]}
+    return {**spec, "methods": methods,
+            "settings": {m: settings[m] for m in methods if m in settings}}  # fmt: skip
 
 
 def _check_spec(out: Path, spec: Mapping[str, Any]) -> None:
@@ -147,6 +169,9 @@ def run_campaign(
     *,
     seed: int = 0,
     vary: Mapping[str, Distribution] | None = None,
+    settings: Mapping[str, Mapping[str, Any]] | None = None,
+    pairs: Sequence[tuple[str, str]] | None = None,
+    figures: bool = True,
 ) -> CampaignResult:
     """Run ``methods`` on the same draws of ``scenario``; resumable in ``out``.
 
@@ -155,7 +180,7 @@ def run_campaign(
     scenario
         The base scenario (:func:`uvms_opt.sim.load`).
     methods
-        Method names ``<controller>_<planner>[_<allocator>]`` (at least one).
+        Method labels ``<controller>_<planner>[_<allocator>][@<tag>]`` (at least one).
     draws_or_n
         The draws (:func:`~.draws.draws`), or their number N: draws 0..N−1 of
         ``seed`` with ``vary``.
@@ -172,12 +197,23 @@ def run_campaign(
     seed, vary
         The campaign's seed and the distributions replacing the defaults
         (recorded in ``campaign.json``; used to draw when ``draws_or_n`` is N).
+    settings
+        Method label → its own scenario changes (``controller``, ``estimator``,
+        ``planner`` tables), merged over ``scenario`` before each draw's changes;
+        recorded in ``campaign.json`` and, as the whole scenario table, in each
+        run's record. A run file found in ``out`` whose scenario differs from the
+        one this call would run is an error (field ``out``), not a skipped run.
+    pairs
+        The pairs (a, b) summarized; None: every pair of ``methods``.
+    figures
+        Whether ``DIR/figures/`` is written.
 
     Raises
     ------
     ParameterError
-        An unknown method (field ``method``), an empty method list, or a draw
-        whose scenario is invalid (its field), before any run.
+        An unknown method (field ``method``), an empty method list, settings
+        of a method not in ``methods`` or of another table (field ``settings``),
+        or a (draw, method) whose scenario is invalid (its field), before any run.
     ConfigError
         Field ``out``: the folder holds another campaign.
     """
@@ -188,7 +224,9 @@ def run_campaign(
     if not methods:
         raise ParameterError("methods", "expected at least one method")
     for m in methods:
-        parse_method(m)
+        parse_method(method_of(m))
+    settings = validate_settings(settings or {}, methods)
+    _check_portable(scenario)
     vary = dict(vary or {})
     duration = _duration(scenario)
     if isinstance(draws_or_n, int):
@@ -197,27 +235,40 @@ def run_campaign(
         the_draws = list(draws_or_n)
     current = scenario.plant.current == "paper"
     gravity = scenario.parameters.environment.gravity
-    tables = {}
-    for d in the_draws:  # every draw's scenario validated before any run
-        table = merge_scenario(scenario.table, d.changes(current, gravity))
-        Scenario.from_table(table)
-        tables[d.index] = table
+    bases = {m: merge_scenario(scenario.table, settings[m]) if m in settings else scenario.table
+             for m in methods}  # fmt: skip
+    tables: dict[tuple[int, str], dict[str, Any]] = {}
+    for d in the_draws:  # every (draw, method)'s scenario validated before any run
+        changes = d.changes(current, gravity)
+        plain = merge_scenario(scenario.table, changes)
+        Scenario.from_table(plain)
+        for m in methods:
+            if m in settings:
+                tables[(d.index, m)] = table = merge_scenario(bases[m], changes)
+                _validate(table, m)
+            else:
+                tables[(d.index, m)] = plain
     root = None if out is None else Path(out)
     finished: dict[tuple[int, str], dict[str, Any]] = {}
     if root is not None:
-        spec = _spec(scenario, methods, seed, vary)
+        spec = _spec(scenario, methods, seed, vary, settings)
         _check_spec(root, spec)
         (root / RUNS).mkdir(parents=True, exist_ok=True)
-        atomic_write_json(root / SPEC_FILE, spec)
+        atomic_write_json(root / SPEC_FILE, _merged_spec(root, spec))
         for d in the_draws:
             for m in methods:
                 path = root / RUNS / _run_name(d.index, m)
                 if path.is_file():
                     rec = read_json(path, str(path))
+                    if _jsonable(rec.get("scenario")) != _jsonable(tables[(d.index, m)]):
+                        raise ConfigError(
+                            "out", f"{path} was run with other settings of {m!r}; use another "
+                            "folder or another label"
+                        )  # fmt: skip
                     finished[(d.index, m)] = rec["row"]
     by_index = {d.index: d for d in the_draws}
     tasks = [
-        {"index": d.index, "method": m, "table": tables[d.index]}
+        {"index": d.index, "method": m, "table": tables[(d.index, m)]}
         for d in the_draws for m in methods if (d.index, m) not in finished
     ]  # fmt: skip
     bounds = (scenario.plant.max_thrust, scenario.plant.max_torque)
@@ -232,7 +283,8 @@ def run_campaign(
             row = make_row(d, outcome, bounds)
             if root is not None:
                 record = {
-                    "scenario": tables[d.index], "components": _components(outcome["method"]),
+                    "scenario": tables[(d.index, outcome["method"])],
+                    "components": _components(outcome["method"]),
                     "seed": d.seed, "method": outcome["method"], "status": row["status"],
                     "message": row["message"], "metrics": outcome["metrics"],
                     "units": METRIC_UNITS, "draw": d.record(), "row": row,
@@ -250,11 +302,42 @@ def run_campaign(
             bar.close()  # type: ignore[union-attr]
     rows = [finished[(d.index, m)] for d in the_draws for m in methods]
     table = arrow_table(rows)
-    summary = summarize(rows, methods, bounds, seed=seed)
+    summary = summarize(rows, methods, bounds, seed=seed, pairs=pairs)
     if root is not None:
         write_table(root / "table.parquet", table)
-        write_summary(root, summary, rows, methods)
+        write_summary(root, summary, rows, methods, figures=figures)
     return CampaignResult(rows, table, summary, root, len(tasks), skipped)
+
+
+def _validate(table: Mapping[str, Any], method: str) -> None:
+    """A method's scenario: its errors name the method's settings (field ``settings.<m>.…``)."""
+    try:
+        Scenario.from_table(table)
+    except ParameterError as exc:
+        raise ParameterError(f"settings.{method}.{exc.field}", exc.message) from None
+
+
+def _jsonable(x: Any) -> Any:
+    """``x`` as it reads back from JSON (tuples as lists), for comparing a record."""
+    return json.loads(json.dumps(x))
+
+
+def _check_portable(scenario: Scenario) -> None:
+    """A campaign's runs are built from their scenario table alone (in other processes, and
+    by ``uvms-opt simulate`` of a run file): refuse objects given from Python, which it cannot
+    hold (docs/robustness.md, *Running one*)."""
+    given = {
+        "model": "its UVMS was given from Python (with_parameters): name a parameter file in "
+        "the scenario's model key instead",
+        "trajectory": "its trajectory was given from Python (with_trajectory): describe it by "
+        "a [trajectory] table of a registered kind instead",
+    }
+    for key, why in given.items():
+        entry = scenario.table.get(key)
+        if isinstance(entry, Mapping) and entry.get("kind") == "given":
+            raise ParameterError(
+                "scenario", f"a campaign runs each draw from its scenario table, and {why}"
+            )
 
 
 def _duration(scenario: Scenario) -> float:

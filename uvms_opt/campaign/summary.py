@@ -92,8 +92,12 @@ def summarize(
     bounds: tuple[float, float],
     seed: int = 0,
     metrics: Sequence[str] = SUMMARY_METRICS,
+    pairs: Sequence[tuple[str, str]] | None = None,
 ) -> dict[str, Any]:
-    """``summary.json``'s structure of the table ``rows`` (JSON-ready)."""
+    """``summary.json``'s structure of the table ``rows`` (JSON-ready).
+
+    ``pairs``: the pairs (a, b) of methods compared; None: every pair of ``methods``.
+    """
     by = {m: [r for r in rows if r["method"] == m] for m in methods}
     out: dict[str, Any] = {"bounds": {"thrust": bounds[0], "torque": bounds[1]},
                            "metrics": list(metrics), "methods": {}, "pairs": {}}  # fmt: skip
@@ -109,7 +113,13 @@ def summarize(
             },
             "metrics": {k: describe([r[k] for r in done]) for k in metrics},
         }
-    for k, (a, b) in enumerate(itertools.combinations(methods, 2)):
+    the_pairs = list(itertools.combinations(methods, 2)) if pairs is None else list(pairs)
+    for a, b in the_pairs:
+        if a not in by or b not in by:
+            from ..exceptions import ParameterError
+
+            raise ParameterError("pairs", f"({a!r}, {b!r}) is not a pair of {list(methods)}")
+    for k, (a, b) in enumerate(the_pairs):
         ra = {r["index"]: r for r in by[a] if r["status"] not in FAILED}
         rb = {r["index"]: r for r in by[b] if r["status"] not in FAILED}
         common = sorted(ra.keys() & rb.keys())
@@ -173,10 +183,13 @@ def write_summary(
     summary: Mapping[str, Any],
     rows: Sequence[Mapping[str, Any]],
     methods: Sequence[str],
+    figures: bool = True,
 ) -> None:
-    """``summary.json``, ``summary.md`` and ``figures/`` into the campaign folder ``root``."""
+    """``summary.json``, ``summary.md`` and (``figures``) ``figures/`` into the folder ``root``."""
     atomic_write_json(root / "summary.json", summary)
     atomic_write_text(root / "summary.md", markdown(summary))
+    if not figures:
+        return
     from .figures import write_figures
 
     write_figures(root / "figures", rows, methods, summary["metrics"])

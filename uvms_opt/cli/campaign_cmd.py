@@ -30,7 +30,14 @@ def add_parser(sub: Any) -> None:
         formatter_class=HelpFormatter,
     )
     p.add_argument("--scenario", default="line", help="line, circle, tight, fault or a TOML path")
-    p.add_argument("--methods", required=True, help="comma-separated, e.g. proposed_c1,idc_c1")
+    p.add_argument(
+        "--methods",
+        required=True,
+        help="comma-separated labels <method>[@<tag>], e.g. proposed_c1,idc_c1",
+    )
+    p.add_argument("--settings", default=None, metavar="FILE",
+                   help="JSON or TOML: method label -> its own changes of the controller, "
+                   "estimator, planner tables (docs/robustness.md)")  # fmt: skip
     p.add_argument("--runs", type=int, required=True, help="number of draws N")
     p.add_argument("--seed", type=int, default=0, help="the campaign's seed K")
     p.add_argument("--vary", action="append", default=[], metavar="NAME=DIST,...",
@@ -68,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the campaign into ``--out``; 1 when a run failed or diverged."""
     out = check_campaign_folder(args.out)  # before anything is computed
     from ..campaign import executor_for, parse_vary, run_campaign
+    from ..campaign.settings import load_settings, method_of, validate_settings
     from ..exceptions import ParameterError
     from ..sim import load
     from ..sim.compare import parse_method
@@ -75,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     vary = parse_vary(",".join(args.vary)) if args.vary else {}
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for m in methods:
-        parse_method(m)
+        parse_method(method_of(m))
+    settings = validate_settings(load_settings(args.settings), methods) if args.settings else {}
     if args.runs < 1:
         raise ParameterError("runs", f"expected an integer >= 1, got {args.runs}")
     if args.workers is not None and args.workers < 1:
@@ -84,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     ex = executor_for(args.workers, args.scheduler)
     try:
         res = run_campaign(scenario, methods, args.runs, ex, out, progress=True,
-                           seed=args.seed, vary=vary)  # fmt: skip
+                           seed=args.seed, vary=vary, settings=settings)  # fmt: skip
     finally:
         ex.close()
     print(
