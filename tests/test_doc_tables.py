@@ -1,0 +1,102 @@
+"""The generated tables of docs/ equal what their docs/data files give (uvms_opt.doc_tables)."""
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from uvms_opt.doc_tables import GENERATORS, check, doc_files, find_blocks, render, update
+from uvms_opt.doc_tables.fmt import fixed, pct, pvalue, signed
+from uvms_opt.exceptions import ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = "docs/data/campaign_example"
+
+
+def _command():
+    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "analysis" / "doc_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.main
+
+
+def test_every_generated_block_of_docs_equals_its_data():
+    blocks = [b for p in doc_files(ROOT) for b in find_blocks(p)]
+    names = {b.name for b in blocks}
+    assert len(blocks) >= 10 and {"campaign_findings", "comparison_metrics"} <= names
+    stale = check(ROOT)
+    assert not stale, "run `python analysis/doc_tables.py`: " + ", ".join(b.where for b in stale)
+
+
+def _repo(tmp_path: Path, body: str) -> Path:
+    """A repository of one doc page and the example campaign's summary and table."""
+    (tmp_path / "docs").mkdir()
+    shutil.copytree(ROOT / EXAMPLE, tmp_path / EXAMPLE, ignore=shutil.ignore_patterns("figures"))
+    (tmp_path / "docs" / "page.md").write_text(body, encoding="utf-8")
+    return tmp_path
+
+
+PAGE = f"""# A page
+
+Before.
+
+<!-- generated: campaign_overview data={EXAMPLE} -->
+stale text
+<!-- end -->
+
+After.
+"""
+
+
+def test_a_changed_data_file_makes_its_block_stale_and_the_rewrite_fixes_it(tmp_path):
+    root = _repo(tmp_path, PAGE)
+    main = _command()
+    assert [b.name for b in check(root)] == ["campaign_overview"]
+    assert main(["--check", "--root", str(root)]) == 1
+    assert main(["--root", str(root)]) == 0
+    text = (root / "docs" / "page.md").read_text(encoding="utf-8")
+    assert text.startswith("# A page\n\nBefore.\n\n<!-- generated:") and text.endswith("After.\n")
+    assert "| proposed_c1 | 0 / 20 | 35 % | 0.761 [0.143] |" in text
+    assert check(root) == [] and main(["--check", "--root", str(root)]) == 0
+    path = root / EXAMPLE / "summary.json"
+    s = json.loads(path.read_text())
+    s["methods"]["proposed_c1"]["metrics"]["iae_pos"]["median"] = 0.5
+    path.write_text(json.dumps(s))
+    stale = check(root)
+    assert [b.name for b in stale] == ["campaign_overview"] and stale[0].line == 5
+    assert update(root) and "| proposed_c1 | 0 / 20 | 35 % | 0.500 [0.143] |" in (
+        root / "docs" / "page.md"
+    ).read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    ("body", "words"),
+    [
+        ("<!-- generated: campaign_overview -->\nx\n", "no '<!-- end -->' after"),
+        ("x\n<!-- end -->\n", "without a marker"),
+        ("<!-- generated: a -->\n<!-- generated: b -->\n<!-- end -->\n", "before line 2"),
+        ("<!-- generated: campaign_overview data -->\n<!-- end -->\n", "expected key=value"),
+        ("<!-- generated: no_such_table -->\n<!-- end -->\n", "unknown generator"),
+        ("<!-- generated: campaign_overview data=docs/data/none -->\n<!-- end -->\n", "not a file"),
+        ("<!-- generated: campaign_overview color=red -->\n<!-- end -->\n", "color"),
+    ],
+)
+def test_a_bad_marker_is_one_error_naming_file_and_line(tmp_path, body, words):
+    root = _repo(tmp_path, body)
+    with pytest.raises(ParameterError, match=r"page\.md:\d") as info:
+        for b in find_blocks(root / "docs" / "page.md"):
+            render(b, GENERATORS, root)
+    assert words in str(info.value) and "\n" not in str(info.value)
+    assert _command()(["--check", "--root", str(root)]) == 2
+
+
+def test_number_formats():
+    assert fixed(15966.49, 0) == "15 966" and fixed(-0.24211, 3) == "−0.242"
+    assert fixed(-0.0001, 3) == "0.000" and fixed(None, 1) == fixed(float("nan"), 1) == "—"
+    assert (
+        signed(1097.2, 0) == "+1 097" and signed(-0.176, 3) == "−0.176" and signed(0.0, 1) == "0.0"
+    )
+    assert pvalue(1.9073486328125e-06) == "1.9e-6" and pvalue(0.1429) == "0.14"
+    assert pvalue(0.0014) == "0.0014" and pvalue(None) == "—" and pct(0.35) == "35 %"

@@ -1,0 +1,74 @@
+"""Generator of the campaign-speed tables (``benchmarks/bench_campaign.py``'s JSON)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .fmt import fixed, pct, table
+from .single_seed import read_json
+
+__all__ = ["bench_campaign", "render_campaign"]
+
+
+def render_campaign(rec: dict[str, Any]) -> str:
+    """The executors' times and speed-ups, then the overhead's parts (one record)."""
+    sp = rec["speedup_2_over_1"]
+    rows = []
+    for r in rec["executors"]:
+        kind, w = r["executor"].split(":")
+        speed = [fixed(sp[kind]["campaign"], 2) + "×", fixed(sp[kind]["with_startup"], 2) + "×"]
+        rows.append(
+            [
+                r["executor"],
+                f"{r['runs']} ({r['failed']} failed)",
+                fixed(r["startup_s"], 1),
+                fixed(r["campaign_s"], 1),
+                *(speed if w == "2" else ["", ""]),
+            ]
+        )
+    m = rec["machine"]
+    la = rec["load_average_before"]
+    what = f"{rec['draws']} draws × {rec['method']} on {rec['scenario']}" + (
+        f" ({rec['duration_s']:g} s runs)" if rec.get("duration_s") else ""
+    )
+    head = (
+        f"{what}, seed {rec['seed']}; {m['cpu']}, {m['cores']} cores, load average "
+        f"{la[0]:.2f} before."
+    )
+    t1 = table(
+        [
+            "executor",
+            "runs",
+            "start-up [s]",
+            "campaign [s]",
+            "2 over 1 workers",
+            "2 over 1 with start-up",
+        ],
+        rows,
+    )
+    o = rec["overhead"]
+    parts = sorted(o["parts_s"].items(), key=lambda kv: -kv[1])
+    prow = [[name, fixed(s, 3), pct(s / o["runs_s"], 2)] for name, s in parts]
+    prow.append(
+        [
+            "**overhead (wall − runs)**",
+            f"**{fixed(o['overhead_s'], 3)}**",
+            f"**{pct(o['overhead_fraction'], 2)}**",
+        ]
+    )
+    t2 = table(
+        [
+            f"part (in-process campaign: runs {fixed(o['runs_s'], 1)} s, wall "
+            f"{fixed(o['wall_s'], 1)} s)",
+            "time [s]",
+            "of the runs' time",
+        ],
+        prow,
+    )
+    return f"{head}\n\n{t1}\n\n{t2}"
+
+
+def bench_campaign(root: Path, data: str = "benchmarks/results/campaign.json") -> str:
+    """``benchmarks/bench_campaign.py --save``'s result: speed-ups and the overhead's parts."""
+    return render_campaign(read_json(root, data))
