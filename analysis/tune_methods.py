@@ -19,16 +19,17 @@ Every family gets the same budget and the same rules:
   k1, k2, K_E are the scenario's for every family.
 * **Training draws.** A campaign seeded ``--seed`` (the evaluation campaigns use
   other seeds: :data:`EVALUATION_SEEDS`), the default draws of
-  docs/robustness.md. Successive halving: every setting on draws 0..9, the best
-  third of each family on draws 10..29 too.
+  docs/robustness.md. Successive halving (``--stage-draws n1,n2``, default 10,30):
+  every setting on draws 0..n1−1, the best third of each family on draws
+  n1..n2−1 too.
 * **Choice.** A setting qualifies when its demand stays within the bounds
   (±60 N / ±3 N·m) on ≥ 95 % of its training runs; among the qualified the least
   median of IAE_pos + (1 m)·IAE_ori wins. If none qualifies, the highest
   within-bounds fraction wins, then the criterion (reported as a finding).
 * **Edges.** While the chosen setting lies at the lowest or highest level of a
   numeric axis (one that has an effect in it), the setting one level further out
-  on that axis is run on all 30 draws (counted in the budget; a level the
-  scenario's schema refuses is not run), at most ``MAX_ROUNDS`` rounds.
+  on that axis is run on all n2 draws (counted in the budget; a level the
+  scenario's schema refuses is not run), at most ``--max-rounds`` rounds.
 
 Writes ``<data>/<scenario>.json`` (every setting's training summary, the chosen
 settings, seeds and budget) and the settings files of the evaluation campaigns
@@ -58,7 +59,7 @@ from uvms_opt.sim import load
 from uvms_opt.sim.scenario import Scenario
 
 N_SETTINGS = 27
-STAGE_DRAWS = (10, 30)  # draws 0..9 for every setting; 0..29 for the best third
+STAGE_DRAWS = (10, 30)  # default: draws 0..9 for every setting; 0..29 for the best third
 KEEP = 1 / 3
 QUALIFY = 0.95
 MAX_ROUNDS = 3
@@ -219,8 +220,17 @@ def summarize_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
 class Tuner:
     """The training campaign of one scenario: settings, stages, edge extensions."""
 
-    def __init__(self, scenario: str, seed: int, out: Path, workers: int) -> None:
+    def __init__(
+        self,
+        scenario: str,
+        seed: int,
+        out: Path,
+        workers: int,
+        stage_draws: tuple[int, int] = STAGE_DRAWS,
+        max_rounds: int = MAX_ROUNDS,
+    ) -> None:
         self.name, self.seed, self.out = scenario, seed, out
+        self.stage_draws, self.max_rounds = stage_draws, max_rounds
         self.sc = load(scenario)
         self.ex = LocalExecutor(workers)
         self.settings: dict[str, dict[str, Any]] = {}  # label → record
@@ -292,17 +302,21 @@ class Tuner:
         for family, (_, prefix, axes) in FAMILIES.items():
             for i, levels in enumerate(design(axes, N_SETTINGS, DESIGN_SEED)):
                 self.add(family, f"{prefix}{i:02d}", levels, "design")
-        self.run(list(self.settings), STAGE_DRAWS[0], f"stage 1 (draws 0..{STAGE_DRAWS[0] - 1})")
+        self.run(
+            list(self.settings),
+            self.stage_draws[0],
+            f"stage 1 (draws 0..{self.stage_draws[0] - 1})",
+        )
         keep = math.ceil(N_SETTINGS * KEEP)
         for family in FAMILIES:
             fam = [k for k, s in self.settings.items() if s["family"] == family]
             finals += sorted(fam, key=lambda k: key(self.settings[k]["training"]))[:keep]
-        self.run(finals, STAGE_DRAWS[1], f"stage 2: the best {keep} of each family")
+        self.run(finals, self.stage_draws[1], f"stage 2: the best {keep} of each family")
         rounds = {f: 0 for f in FAMILIES}
-        for r in range(MAX_ROUNDS):
+        for r in range(self.max_rounds):
             new: list[str] = []
             for family, (_, prefix, axes) in FAMILIES.items():
-                chosen = self.settings[self.best(family, STAGE_DRAWS[1])]
+                chosen = self.settings[self.best(family, self.stage_draws[1])]
                 seen = {
                     tuple(s["levels"].items())
                     for s in self.settings.values()
@@ -334,8 +348,8 @@ class Tuner:
                 rounds[family] += added
             if not new:
                 break
-            self.run(new, STAGE_DRAWS[1], f"edge round {r + 1}")
-        chosen = {f: self.best(f, STAGE_DRAWS[1]) for f in FAMILIES}
+            self.run(new, self.stage_draws[1], f"edge round {r + 1}")
+        chosen = {f: self.best(f, self.stage_draws[1]) for f in FAMILIES}
         for f, label in chosen.items():
             s = self.settings[label]
             print(f"# chosen {f}: {label} {s['values']} {s['training']}", flush=True)
@@ -366,11 +380,13 @@ class Tuner:
             ]
         return {
             "scenario": self.name,
-            "command": f"python analysis/tune_methods.py --scenario {self.name} --seed {self.seed}",
+            "command": f"python analysis/tune_methods.py --scenario {self.name} --seed {self.seed} "
+            f"--stage-draws {self.stage_draws[0]},{self.stage_draws[1]} "
+            f"--max-rounds {self.max_rounds}",
             "training": {
                 "seed": self.seed,
                 "vary": {},
-                "stage_draws": list(STAGE_DRAWS),
+                "stage_draws": list(self.stage_draws),
                 "keep": KEEP,
                 "campaign": str(self.out),
             },
@@ -379,7 +395,7 @@ class Tuner:
                 "qualify_within_bounds": QUALIFY,
                 "criterion": "median of iae_pos + 1 m * iae_ori over the training runs",
                 "no_qualified": "the highest within-bounds fraction, then the criterion",
-                "edges": f"one level outward on a numeric axis at its edge, <= {MAX_ROUNDS} "
+                "edges": f"one level outward on a numeric axis at its edge, <= {self.max_rounds} "
                 "rounds, on all stage-2 draws",
             },
             "n_settings": N_SETTINGS,
@@ -445,11 +461,22 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--campaigns", default="out/campaigns", help="campaign folders' parent")
     parser.add_argument("--data", default="docs/data/tuning", help="where the JSON files go")
+    parser.add_argument(
+        "--stage-draws",
+        default=",".join(map(str, STAGE_DRAWS)),
+        help="draws of stage 1 and of stage 2, e.g. 10,30",
+    )
+    parser.add_argument("--max-rounds", type=int, default=MAX_ROUNDS, help="edge rounds at most")
     args = parser.parse_args()
     if args.seed in EVALUATION_SEEDS.values():
         parser.error(f"--seed {args.seed} is an evaluation seed {EVALUATION_SEEDS}")
+    stages = tuple(int(x) for x in args.stage_draws.split(","))
+    if len(stages) != 2 or not 1 <= stages[0] <= stages[1]:
+        parser.error(f"--stage-draws needs 1 <= n1 <= n2, got {args.stage_draws}")
     out = Path(args.campaigns) / f"tune_{args.scenario}"
-    tuner = Tuner(args.scenario, args.seed, out, args.workers)
+    tuner = Tuner(
+        args.scenario, args.seed, out, args.workers, (stages[0], stages[1]), args.max_rounds
+    )
     try:
         record = tuner.tune()
     finally:

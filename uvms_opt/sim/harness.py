@@ -72,8 +72,9 @@ def simulate(
         ``status == "diverged"`` (arrays cut there, the message says why) when
         the state became non-finite or ran away; ``"degraded"`` (the message
         and ``health`` count why) when it reached its end with planner steps
-        relaxed, infeasible or failed, allocations failed, or the end-effector
-        error beyond the scenario's ``ee_error_limit``. ``wall_time`` is the assembly
+        relaxed, infeasible or failed, allocations failed, the end-effector
+        error beyond the scenario's ``ee_error_limit``, or more saturated
+        periods than its ``max_saturated_fraction``. ``wall_time`` is the assembly
         and the loop, after a warm-up of the same parts in this process
         (:func:`~.method.build_method`, ``warm``): it does not include the
         numba kernels' compilation.

@@ -45,7 +45,7 @@ from .observer import Observer, Period, as_observer
 from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
 from .scenario import Scenario
-from .status import assess, ee_error_limit
+from .status import assess_run, check_limits
 
 __all__ = ["Method", "Progress", "build_method", "method_name", "nominal_model"]
 
@@ -159,8 +159,9 @@ class Method:
             ``status == "diverged"`` (arrays cut there, the message says why)
             when the state became non-finite or ran away; ``"degraded"``
             (the message counts why) when it reached its end with planner
-            steps relaxed, infeasible or failed, allocations failed, or the
-            end-effector error beyond the scenario's ``ee_error_limit``
+            steps relaxed, infeasible or failed, allocations failed, the
+            end-effector error beyond the scenario's ``ee_error_limit``, or
+            more saturated periods than its ``max_saturated_fraction``
             (:mod:`~.status`); the counts are in ``health``.
 
         Raises
@@ -274,10 +275,7 @@ class Method:
                 progress((k + 1) / n)
         if last < n:
             res.truncate(last)
-        res.health = assess(
-            res.planner_status, res.allocation_status, res.ee_error_position,
-            ee_error_limit(self.scenario.table),
-        )  # fmt: skip
+        res.health = assess_run(res, self.scenario.table, model.thrusters.actuated)
         if status == "ok" and res.health.degraded:
             status, message = "degraded", res.health.message
         res.status, res.message = status, message
@@ -365,7 +363,7 @@ def build_method(
     # a saved run is <scenario>_<method>.json: a part's name must be a name
     name = check_name("method", method_name(names["controller"], names["planner"],
                                             names["allocator"]))  # fmt: skip
-    ee_error_limit(scenario.table)  # checked before any work
+    check_limits(scenario.table)  # checked before any work
     if warm:
         _warm_up(scenario, planner, controller, allocator, estimator, initial_state)
     t0 = _time.perf_counter()

@@ -63,8 +63,9 @@ class SimulationResult:
         Wall time of estimator + planner step + controller + allocator per sample [s] (N,).
     status
         ``"ok"``; ``"degraded"``: the run reached its end, but a planner step
-        was relaxed, infeasible or failed, an allocation failed, or the
-        end-effector error exceeded the scenario's ``ee_error_limit``
+        was relaxed, infeasible or failed, an allocation failed, the
+        end-effector error exceeded the scenario's ``ee_error_limit``, or
+        more periods were saturated than its ``max_saturated_fraction``
         (:mod:`~.status`); ``"diverged"``: the arrays end where it diverged.
     message
         What degraded the run (with counts) or why it diverged; empty if ``ok``.

@@ -214,8 +214,9 @@ SCENARIO_FILE = Table(
         "plant": PLANT_TABLE,
         "sensors": SENSORS_TABLE,
         "ee_error_limit": Number(1e-6, 1e3, unit="m"),  # sim/status.py
+        "max_saturated_fraction": Number(0.0, 1.0),  # sim/status.py
     },
-    optional=frozenset({"duration", "model", "ee_error_limit"}),
+    optional=frozenset({"duration", "model", "ee_error_limit", "max_saturated_fraction"}),
     relations=(_duration,),
     summary="a scenario",
 )

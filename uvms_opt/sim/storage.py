@@ -25,7 +25,7 @@ from ..outputs import inside
 from .metrics import METRIC_UNITS, metrics
 from .result import SimulationResult
 from .scenario import Scenario
-from .status import assess, ee_error_limit
+from .status import assess_run
 
 __all__ = [
     "package_versions",
@@ -75,14 +75,12 @@ def run_record(result: SimulationResult) -> dict[str, Any]:
 
     ``health`` holds the counts behind the status (:class:`~.status.RunHealth`:
     ``n_planner_relaxed``, ``n_planner_infeasible``, ``n_planner_failed``,
-    ``n_allocation_failed``, ``max_ee_error_position``, ``ee_error_limit``).
+    ``n_allocation_failed``, ``max_ee_error_position``, ``ee_error_limit``,
+    ``n_allocation_saturated``, ``max_saturated_fraction``).
     """
     health = result.health
     if health is None:  # a result not recorded by the loop: counted here
-        limit = ee_error_limit(result.config.get("scenario", {}))
-        health = assess(
-            result.planner_status, result.allocation_status, result.ee_error_position, limit
-        )
+        health = assess_run(result, result.config.get("scenario", {}))
     return {
         "method": result.method,
         "scenario": result.scenario,
