@@ -112,7 +112,7 @@ def test_a_time_that_is_not_finite_is_refused(line, t: float) -> None:
 def test_wrong_types_and_shapes_raise_naming_the_argument(line) -> None:
     planner, states = line
     xi, t, zp = states[0]
-    with pytest.raises(ArgumentTypeError, match=r"^t: "):
+    with pytest.raises(ArgumentTypeError, match=r"^invalid input: t: '1.0' \(a finite time"):
         planner.step(xi, "1.0", zp)  # type: ignore[arg-type]
     with pytest.raises(DimensionError, match=r"^zeta_prev: "):
         planner.step(xi, t, zp[:5])

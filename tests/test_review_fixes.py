@@ -17,9 +17,9 @@ from uvms_opt.sim.storage import save_run
 def test_allocate_refuses_a_time_that_is_not_a_finite_number(allocator):
     alloc = build_method(load("fault"), "c1", "proposed", allocator, warm=False).allocator
     u_c = np.zeros(9)
-    with pytest.raises(ParameterError, match=r"^t: expected a finite time \[s\], got nan$"):
+    with pytest.raises(ParameterError, match=r"^invalid input: t: nan \(a finite time \[s\]\)$"):
         alloc.allocate(u_c, float("nan"))
-    with pytest.raises(ArgumentTypeError, match=r"^t: expected the period's start time") as info:
+    with pytest.raises(ArgumentTypeError, match=r"^invalid input: t: 'x' \(a finite time") as info:
         alloc.allocate(u_c, "x")  # type: ignore[arg-type]
     assert isinstance(info.value, TypeError)
     assert alloc.allocate(u_c, 13.0).f_td.shape == (8,)

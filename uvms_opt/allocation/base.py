@@ -20,15 +20,14 @@ What a loop must respect (:meth:`uvms_opt.sim.Method.run` does):
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from numbers import Real
 
 import numpy as np
 
-from ..exceptions import ArgumentTypeError, DimensionError, ParameterError
+from ..exceptions import DimensionError
 from ..model.thrusters import ThrusterModel
+from ..qp.checks import check_time as _check_time
 
 __all__ = ["AllocationResult", "Allocator", "check_time"]
 
@@ -41,23 +40,18 @@ def check_time(t: object, finite: bool = True) -> float | None:
     Raises
     ------
     ArgumentTypeError
-        Field ``t``: not a real number (a ``TypeError`` too).
+        ``invalid input: t: …`` (:class:`~uvms_opt.qp.checks.InvalidInputTypeError`):
+        not a real number, or a bool (a ``TypeError`` too).
     ParameterError
-        Field ``t``: NaN (a fault's start cannot be compared with it) or,
-        with ``finite``, infinite.
+        ``invalid input: t: …`` (:class:`~uvms_opt.qp.checks.InvalidInputError`):
+        NaN (a fault's start cannot be compared with it) or, with ``finite``,
+        infinite — the line the HQP step gives a bad t (:func:`~uvms_opt.qp.checks.time_status`).
     """
     if t is None:
         return None
     if type(t) is float and t - t == 0.0:  # the loop's case: finite, no ABC check
         return t
-    if isinstance(t, bool) or not isinstance(t, Real):
-        raise ArgumentTypeError(
-            "t", f"expected the period's start time [s], a finite number, got {t!r:.40}"
-        )
-    value = float(t)
-    if math.isnan(value) or (finite and math.isinf(value)):
-        raise ParameterError("t", f"expected a finite time [s], got {value}")
-    return value
+    return _check_time(t, finite)
 
 
 @dataclass(frozen=True, eq=False)

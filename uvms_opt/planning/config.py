@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, ParameterError
+from ..exceptions import ArgumentTypeError, ConfigError, ParameterError
 from ..io import parse_toml, read_text
 from ..schema import Choice, Deferred, Flag, Integer, Number, Spec, Table, Text, Vector
 from ..validation import choice, merge_tables, number, table, vector
@@ -60,6 +60,13 @@ def _hqp_table() -> Table:
     return Table(specs, optional=frozenset(specs), summary="[planner.hqp]")
 
 
+def _trajopt_spec() -> Spec:
+    """The ``[planner.trajopt]`` keys: checked by :class:`~.trajopt.TrajoptSettings`."""
+    from .trajopt.settings import SettingsSpec  # local: planning.trajopt imports this module
+
+    return SettingsSpec()
+
+
 PLANNER_TABLE = Table(
     {
         "variant": Choice(_VARIANTS),
@@ -78,6 +85,7 @@ PLANNER_TABLE = Table(
         "singular_damping": Number(0.0, 1.0),
         "singular_projector": Text(64),
         "hqp": Deferred(_hqp_table, "the [planner.hqp] table"),
+        "trajopt": Deferred(_trajopt_spec, "the [planner.trajopt] table"),
     },
     optional=frozenset(
         {
@@ -86,6 +94,7 @@ PLANNER_TABLE = Table(
             "singular_damping",
             "singular_projector",
             "hqp",
+            "trajopt",
             "motion_distribution",
         }
     ),
@@ -246,18 +255,43 @@ class PlannerConfig:
     @classmethod
     def from_scenario(
         cls,
-        scenario: Mapping[str, Any],
+        scenario: Any,
         trajectory: Trajectory | TrajectorySource | None = None,
-        n_joints: int = 3,
+        n_joints: int | None = None,
         **overrides: Any,
     ) -> PlannerConfig:
-        """Validated settings from a scenario table; ``overrides`` replace planner fields.
+        """Validated settings from a scenario; ``overrides`` replace planner fields.
 
+        ``scenario`` is a scenario table (a mapping, as :func:`load_scenario`
+        returns) or a loaded :class:`~uvms_opt.sim.Scenario` (its ``table``,
+        and by default its trajectory and its model's number of joints).
         ``trajectory``, if given, is the reference instead of the ``[trajectory]``
         table (:func:`~.trajectories.trajectory_source`: a table that records a
-        given object must describe this one). ``n_joints`` is the model's:
-        ``K_zeta`` and ``motion_distribution`` have 6 + n entries (rows).
+        given object must describe this one). ``n_joints`` is the model's
+        (default 3, or the Scenario's): ``K_zeta`` and ``motion_distribution``
+        have 6 + n entries (rows).
+
+        Raises
+        ------
+        ArgumentTypeError
+            Field ``scenario``: neither a mapping nor a Scenario.
+        ParameterError
+            A planner field out of range (naming it).
         """
+        if not isinstance(scenario, Mapping):
+            loaded = getattr(scenario, "table", None)
+            planner = getattr(scenario, "planner", None)
+            if not isinstance(loaded, Mapping) or not isinstance(planner, PlannerConfig):
+                raise ArgumentTypeError(
+                    "scenario", "expected a scenario table (a mapping, load_scenario) or a "
+                    f"Scenario (uvms_opt.sim.load), got {type(scenario).__name__}",
+                )
+            if trajectory is None:
+                trajectory = planner.trajectory
+            if n_joints is None:
+                n_joints = int(planner.K_zeta.shape[0]) - 6
+            scenario = loaded
+        n_joints = 3 if n_joints is None else n_joints
         n_dof = 6 + n_joints
         source = trajectory_source(table(scenario, "trajectory"), trajectory)
         plan = table(scenario, "planner")

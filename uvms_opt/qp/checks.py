@@ -12,23 +12,81 @@ diagnosis runs only when that pass fails.
 from __future__ import annotations
 
 import math
+from numbers import Real
 from typing import Any
 
 import numpy as np
 import qpsolvers
 from numba import njit
 
-from ..exceptions import ArgumentTypeError
+from ..exceptions import ArgumentTypeError, ParameterError
 
-__all__ = ["INVALID_INPUT", "LOWER", "MAGNITUDE", "MAX_ENTRY", "UPPER", "as_float64",
-           "check_convex", "check_dtypes", "check_finite", "dense_ok", "dense_violation",
-           "dtype_status", "entry_status", "first_out_of_range",
+__all__ = ["INVALID_INPUT", "LOWER", "MAGNITUDE", "MAX_ENTRY", "UPPER", "InvalidInputError",
+           "InvalidInputTypeError", "as_float64", "check_convex", "check_dtypes",
+           "check_finite", "check_time", "dense_ok", "dense_violation", "dtype_status",
+           "entry_status", "first_out_of_range", "time_status",
            "within_range"]  # fmt: skip
 
 INVALID_INPUT = "invalid input"
 """The status prefix of a solve refused for its data: ``"invalid input: <argument>:
 <value> at [<index>] (<accepted>)"``, e.g. ``"invalid input: problem.q: nan at [1]
 (|entry| <= 1e+150)"``."""
+
+
+
+class InvalidInputError(ParameterError):
+    """An argument out of range where no result carries the status, raised as one line.
+
+    ``str(error)`` is the status form, ``"invalid input: <field>: <value>
+    (<accepted>)"``; ``field`` names the argument (a ``ValueError`` too).
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(field, message)
+        self.args = (f"{INVALID_INPUT}: {field}: {message}",)
+
+
+class InvalidInputTypeError(InvalidInputError, ArgumentTypeError):
+    """As :class:`InvalidInputError`, for an argument of a type not accepted (a TypeError too)."""
+
+
+def time_status(t: object, finite: bool = True) -> str | None:
+    """None if ``t`` is a time [s], else its ``"invalid input: t: …"`` status.
+
+    A time is a real number, not a bool, not NaN and (``finite``) not ±inf; the
+    status is the same text :func:`check_time` raises.
+    """
+    if type(t) is float and (t - t == 0.0 or (not finite and t == t)):  # the loop's case
+        return None
+    accepted = "a finite time [s]" if finite else "a time [s], not NaN"
+    if isinstance(t, bool | np.bool_):
+        return f"{INVALID_INPUT}: t: {t} ({accepted}, not a bool)"
+    if not isinstance(t, Real):
+        return f"{INVALID_INPUT}: t: {t!r:.40} ({accepted}, a real number, got {type(t).__name__})"
+    value = float(t)
+    if math.isnan(value) or (finite and math.isinf(value)):
+        return f"{INVALID_INPUT}: t: {value} ({accepted})"
+    return None
+
+
+def check_time(t: object, finite: bool = True) -> float:
+    """``t`` [s] as a float, or raise its ``invalid input: t: …`` line (:func:`time_status`).
+
+    Raises
+    ------
+    InvalidInputTypeError
+        ``t`` is not a real number, or a bool (an :class:`~uvms_opt.exceptions.ArgumentTypeError`).
+    InvalidInputError
+        ``t`` is NaN, or (``finite``) ±inf (a :class:`~uvms_opt.exceptions.ParameterError`).
+    """
+    status = time_status(t, finite)
+    if status is None:
+        return float(t)  # type: ignore[arg-type]
+    message = status.removeprefix(f"{INVALID_INPUT}: t: ")
+    if isinstance(t, bool | np.bool_) or not isinstance(t, Real):
+        raise InvalidInputTypeError("t", message)
+    raise InvalidInputError("t", message)
+
 
 MAX_ENTRY = 1e150
 """The largest magnitude accepted in a problem's data: its square is finite (beyond,

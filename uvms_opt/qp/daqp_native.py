@@ -232,12 +232,15 @@ class DaqpBoxModel:
     Raises
     ------
     ParameterError
-        ``P``, ``lower`` or ``upper`` not finite (naming it), or daqp cannot set
-        the problem up (``P`` not positive definite).
+        ``P``, ``lower`` or ``upper`` not finite (naming it), ``P`` of shape
+        (0, 0) (no variable), or daqp cannot set the problem up (``P`` not
+        positive definite).
     """
 
     def __init__(self, P: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         n = P.shape[0]
+        if n == 0:
+            raise ParameterError("P", "a box model needs at least one variable, got shape (0, 0)")
         for name, value in (("P", P), ("lower", lower), ("upper", upper)):
             if entry_status(name, np.asarray(value, dtype=float)) is not None:
                 raise ParameterError(

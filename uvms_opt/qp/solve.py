@@ -68,9 +68,12 @@ _HINTS = {
 }
 
 # Backend options that make the backends agree to their tolerances (docs/benchmarks.md).
+# proxqp's max_iter: its default 10 000 iterations took ≈ 17 s to call a 1-variable problem
+# infeasible; 1000 changes no outcome on the 21 178 QPs the library builds
+# (docs/reliability.md, "Solvers"; docs/data/proxqp_max_iter.json).
 _OPTIONS: dict[str, dict[str, Any]] = {
     "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 20000},
-    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000},
     "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
     "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
 }
@@ -283,7 +286,10 @@ def solve(
         (:func:`~.checks.check_finite`); so is data that are not real numbers
         (bool, complex, object, str: :func:`~.checks.check_dtypes`) and a P
         not symmetric positive semidefinite (:func:`~.checks.check_convex`).
-        Int data are solved as float64.
+        Int data are solved as float64. A problem of n = 0 variables is
+        answered without the backend, the same for every backend: x = [] is
+        ``optimal`` when it satisfies the constraints (h ≥ −tolerance,
+        |b| ≤ tolerance), else the status is ``infeasible``.
 
     Raises
     ------
@@ -302,6 +308,8 @@ def solve(
         invalid = check_finite(problem, initvals) or check_convex(problem.P)
     if invalid is not None:
         return QPResult(None, invalid, backend, _elapsed(t0))
+    if problem.q.shape[0] == 0:  # no variable: the backends disagree (or raise), so answered here
+        return _empty_problem(problem, backend, tolerance, t0)
     opts = {**_OPTIONS.get(backend, {}), **(options or {})}
     try:
         sol = qpsolvers.solve_problem(problem, solver=backend, initvals=initvals, **opts)
@@ -326,6 +334,17 @@ def solve(
     if not viol <= tolerance:
         return QPResult(x, "infeasible", backend, elapsed, viol)
     return QPResult(x, "optimal", backend, elapsed, viol)
+
+
+def _empty_problem(
+    problem: qpsolvers.Problem, backend: str, tolerance: float, t0: float
+) -> QPResult:
+    """A problem of n = 0 variables: x = [] is its only point, feasible iff 0 ≤ h and b = 0."""
+    x = np.zeros(0)
+    viol = _violation(problem, x)
+    return QPResult(x if viol <= tolerance else None,
+                    "optimal" if viol <= tolerance else "infeasible", backend,
+                    _elapsed(t0), viol if viol <= tolerance else 0.0)  # fmt: skip
 
 
 def _line(exc: BaseException) -> str:

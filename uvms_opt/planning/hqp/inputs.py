@@ -16,11 +16,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from numbers import Real
 
 import numpy as np
 
-from ...exceptions import ArgumentTypeError, DimensionError
-from ...qp.checks import INVALID_INPUT, dtype_status, entry_status, first_out_of_range
+from ...exceptions import DimensionError
+from ...qp.checks import (
+    check_time,
+    dtype_status,
+    entry_status,
+    first_out_of_range,
+    time_status,
+)
 from .solve import _EMPTY, HQPResult, _Outcome
 from .stack import Level, TaskStack
 
@@ -60,13 +67,15 @@ def screen(
     DimensionError
         ``zeta_prev`` or ``delta_hat`` not of shape (size,).
     ArgumentTypeError
-        ``t`` is not a number.
+        ``t`` is not a real number (a str, an array, None):
+        :class:`~uvms_opt.qp.checks.InvalidInputTypeError`, one line
+        ``invalid input: t: '0' (a finite time [s], a real number, got str)``.
     """
     zp = _ZERO if zeta_prev is None else zeta_prev
     dh = _ZERO if delta_hat is None else delta_hat
     try:  # the usual case: 1-D float arrays of numbers
         if (xi.dtype.kind in _REAL and zp.dtype.kind in _REAL and dh.dtype.kind in _REAL
-                and not isinstance(t, bool | np.bool_)
+                and (type(t) is float or (isinstance(t, Real) and not isinstance(t, bool)))
                 and first_out_of_range(xi, zp, dh) == 0 and math.isfinite(t)
                 and (zeta_prev is None or zp.shape[0] == size)
                 and (delta_hat is None or dh.shape[0] == size)):  # fmt: skip
@@ -78,14 +87,11 @@ def screen(
         if wrong is not None:
             return wrong
     zp, dh = _rates(size, zeta_prev, delta_hat)
-    if isinstance(t, bool | np.bool_):
-        return f"{INVALID_INPUT}: t: {t} (a finite time [s], not a bool)"
-    try:
-        t_ok = math.isfinite(t)
-    except TypeError as exc:
-        raise ArgumentTypeError("t", f"expected a time [s], got {t!r}") from exc
-    if not t_ok:
-        return f"{INVALID_INPUT}: t: {t} (a finite time [s])"
+    if not isinstance(t, bool | np.bool_ | Real):
+        check_time(t)  # raises "invalid input: t: …" (not a real number)
+    t_status = time_status(t)  # NaN, ±inf, a bool: the step's status
+    if t_status is not None:
+        return t_status
     for name, values in ((xi_name, xi), ("zeta_prev", zp), ("delta_hat", dh)):
         found = entry_status(name, np.asarray(values, dtype=float))
         if found is not None:
