@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         progress_line(f"planning {scenario.name} with {name} ...")
         plans[name] = build_reference(name, model, scenario, xi0).offline_plan()
     plan = plans[args.planner]
-    variant = "c1" if args.planner == "hqp" else args.planner
+    variant = "c1" if args.planner in ("hqp", "trajopt") else args.planner
     config = replace(scenario.planner, variant=variant).to_record()
     summary: dict[str, Any] = {
         "uvms_opt": __version__,

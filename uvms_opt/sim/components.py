@@ -268,6 +268,17 @@ def _online_hqp(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> Refere
     return OnlineHQP(planner, xi0, scenario.duration)
 
 
+@PLANNERS.register("trajopt")
+def _trajopt(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> ReferenceSource:
+    """Whole-path trajectory optimization ([planner.trajopt], declared payload); offline."""
+    from ..planning.trajopt import TrajoptSettings, build_trajopt_planner
+
+    settings = TrajoptSettings.from_table(scenario.table.get("planner", {}).get("trajopt"))
+    payload = (scenario.plant.payload_mass, scenario.plant.payload_net_weight)
+    planner = build_trajopt_planner(model, scenario.planner, settings, payload, xi0)
+    return OfflinePlan(planner, xi0, scenario.duration)
+
+
 @ESTIMATORS.register("ekf", provides=(DISTURBANCE,))
 def _ekf(
     model: UVMSModel, scenario: Scenario, controller: str, needs: tuple[str, ...],

@@ -1,0 +1,173 @@
+r"""Compiled kernels of the transcription: the predicted effort along the spline and its Jacobian.
+
+At a collocation point the spline gives (ξ, ξ̇, ξ̈); the kernel maps them to
+
+    ζ = J_ξ(ξ) ξ̇,   ζ̇ = J_ξ(ξ) ξ̈ + J̇_ξ ξ̇,   F = B⁺ τ,   τ = M*(ξ) ζ̇ + n*(ξ, ζ)
+
+(τ by the Newton–Euler inverse dynamics of the plan's model, in still water;
+J̇_ξ ξ̇ by a central difference of J_ξ along ξ̇) and, for the linearization,
+the Jacobians of F, ζ and ζ̇ with respect to [ξ, ξ̇, ξ̈] (27 columns for the
+paper's arm) by central differences.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ...model.dynamics import inverse_dynamics
+from ...model.kinematics import state_transform
+from ...model.uvms import UVMSModel
+
+__all__ = ["DynamicsArrays", "dynamics_arrays", "point_values", "point_values_and_jacobians"]
+
+_EPS_TIME = 1e-6  # [s]: the central difference of J_ξ along ξ̇
+_EPS = 1e-6  # the central difference of the Jacobians (m, rad, per s, per s²)
+
+
+class DynamicsArrays(NamedTuple):
+    """The packed arrays of a model's inverse dynamics (what the kernel calls it with)."""
+
+    mount_rotation: np.ndarray
+    mount_position: np.ndarray
+    dh: np.ndarray
+    I_rb: np.ndarray
+    I_a: np.ndarray
+    restoring: np.ndarray
+    D_quadratic: np.ndarray
+    D_lift: np.ndarray
+    link_hydro: np.ndarray
+    rho: float
+    strips: int
+
+
+def dynamics_arrays(model: UVMSModel) -> DynamicsArrays:
+    """The inverse-dynamics arrays of ``model`` (its parameters and options, payload included)."""
+    a: Any = model._a  # the model's own packed arrays (uvms_opt.model.uvms)
+    return DynamicsArrays(
+        a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.restoring,
+        a.D_quadratic, a.D_lift, a.link_hydro, float(a.rho), int(a.strips),
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _one(
+    xi: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    b_pinv: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(F (5+n,), ζ (6+n,), ζ̇ (6+n,)) at one point."""
+    jx = state_transform(xi)
+    jp = state_transform(xi + _EPS_TIME * xd)
+    jm = state_transform(xi - _EPS_TIME * xd)
+    zeta = jx @ xd
+    zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
+    zero = np.zeros(3)
+    tau = inverse_dynamics(
+        xi, zeta, zeta_dot, zero, zero, mount_rotation, mount_position, dh, I_rb, I_a,
+        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+    return b_pinv @ tau, zeta, zeta_dot
+
+
+@njit(cache=True)
+def point_values(
+    xi: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    b_pinv: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """F (n_p, 5+n) [N, N·m], ζ (n_p, 6+n), ζ̇ (n_p, 6+n) at the points (ξ, ξ̇, ξ̈ each (n_p, 6+n))."""
+    n_p, m = xi.shape
+    f = np.empty((n_p, b_pinv.shape[0]))
+    z = np.empty((n_p, m))
+    zd = np.empty((n_p, m))
+    for i in range(n_p):
+        f[i], z[i], zd[i] = _one(
+            xi[i], xd[i], xdd[i], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+        )  # fmt: skip
+    return f, z, zd
+
+
+@njit(cache=True)
+def point_values_and_jacobians(
+    xi: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    b_pinv: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`point_values` and ∂F, ∂ζ, ∂ζ̇ / ∂[ξ, ξ̇, ξ̈].
+
+    Shapes (n_p, 5+n, 3(6+n)), (n_p, 6+n, 3(6+n)) and (n_p, 6+n, 3(6+n)).
+    """
+    n_p, m = xi.shape
+    r = b_pinv.shape[0]
+    f = np.empty((n_p, r))
+    z = np.empty((n_p, m))
+    zd = np.empty((n_p, m))
+    df = np.empty((n_p, r, 3 * m))
+    dz = np.empty((n_p, m, 3 * m))
+    dzd = np.empty((n_p, m, 3 * m))
+    for i in range(n_p):
+        base = np.empty((3, m))
+        base[0], base[1], base[2] = xi[i], xd[i], xdd[i]
+        f[i], z[i], zd[i] = _one(
+            base[0], base[1], base[2], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+        )  # fmt: skip
+        for a in range(3):
+            for j in range(m):
+                plus = base.copy()
+                minus = base.copy()
+                plus[a, j] += _EPS
+                minus[a, j] -= _EPS
+                fp, zp, zdp = _one(
+                    plus[0], plus[1], plus[2], b_pinv, mount_rotation, mount_position, dh,
+                    I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                )  # fmt: skip
+                fm, zm, zdm = _one(
+                    minus[0], minus[1], minus[2], b_pinv, mount_rotation, mount_position, dh,
+                    I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                )  # fmt: skip
+                col = a * m + j
+                df[i, :, col] = (fp - fm) / (2.0 * _EPS)
+                dz[i, :, col] = (zp - zm) / (2.0 * _EPS)
+                dzd[i, :, col] = (zdp - zdm) / (2.0 * _EPS)
+    return f, z, zd, df, dz, dzd
