@@ -35,12 +35,13 @@ def varied_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return out
 
 
-def _save(fig: Any, path: Path) -> None:
+def _save(fig: Any, path: Path, close: bool = True) -> None:
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
+    if close:
+        plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
 
@@ -89,18 +90,30 @@ def write_figures(
         paths.append(folder / "paired_differences.png")
         _save(fig, paths[-1])
 
-    for p in varied_columns(rows):
+    varied = varied_columns(rows)
+    if varied:
+        # one figure for every parameter, its points replaced and saved once per parameter,
+        # with fixed margins: building the axes and tight_layout (which measures every tick
+        # label) were about half the time of the ~20 figures (benchmarks/bench_campaign.py)
         fig, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3 * nrows), squeeze=False)
+        by_method = [[r for r in done if r["method"] == m] for m in methods]
+        lines = []
         for ax, k in zip(axes.flat, metrics, strict=False):
-            for m in methods:
-                rs = [r for r in done if r["method"] == m]
-                ax.plot([r[p] for r in rs], [r[k] for r in rs], ".", label=m)
-            ax.set_xlabel(p)
+            lines.append([ax.plot([], [], ".", label=m)[0] for m in methods])
             ax.set_title(k)
         axes.flat[0].legend(fontsize=6)
         for ax in list(axes.flat)[n:]:
             ax.axis("off")
-        fig.tight_layout()
-        paths.append(folder / f"vs_{p}.png")
-        _save(fig, paths[-1])
+        fig.subplots_adjust(left=0.04, right=0.99, bottom=0.22 / nrows, top=1 - 0.12 / nrows,
+                            wspace=0.25, hspace=0.55)  # fmt: skip
+        for p in varied:
+            for ax, k, ls in zip(axes.flat, metrics, lines, strict=False):
+                for line, rs in zip(ls, by_method, strict=True):
+                    line.set_data([r[p] for r in rs], [r[k] for r in rs])
+                ax.relim()
+                ax.autoscale_view()
+                ax.set_xlabel(p)
+            paths.append(folder / f"vs_{p}.png")
+            _save(fig, paths[-1], close=False)
+        plt.close(fig)
     return paths

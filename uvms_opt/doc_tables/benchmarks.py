@@ -66,7 +66,32 @@ def render_campaign(rec: dict[str, Any]) -> str:
         ],
         prow,
     )
-    return f"{head}\n\n{t1}\n\n{t2}"
+    out = f"{head}\n\n{t1}\n\n{t2}"
+    fixed_parts = rec.get("fixed_parts_of_campaigns") or []
+    if fixed_parts:
+        frow = [
+            [
+                f"`{f['campaign']}`",
+                str(f["rows"]),
+                fixed(f["runs_wall_s_sum"], 0),
+                fixed(f["statistics_s"], 1),
+                f"{fixed(f['figures_s'], 1)} ({f['figures']})",
+                pct(f["fraction"], 2),
+            ]
+            for f in fixed_parts
+        ]
+        out += "\n\n" + table(
+            [
+                "finished campaign",
+                "runs",
+                "runs' time [s]",
+                "statistics [s]",
+                "figures [s] (files)",
+                "of the runs' time",
+            ],
+            frow,
+        )
+    return out
 
 
 def bench_campaign(root: Path, data: str = "benchmarks/results/campaign.json") -> str:
