@@ -105,7 +105,7 @@ def pvalue(p: float | None) -> str:
 
 def row(cells: Sequence[str]) -> str:
     """A Markdown table row."""
-    return "| " + " | ".join(cells) + " |"
+    return "|" + "|".join(f" {c} " if c else " " for c in cells) + "|"
 
 
 def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:

@@ -15,6 +15,7 @@ from .campaigns import (
     campaign_overview,
     campaign_pairs,
 )
+from .reliability import fuzz_interrupts
 from .single_seed import (
     comparison_findings,
     comparison_metrics,
@@ -42,6 +43,7 @@ GENERATORS: Mapping[str, Generator] = {
         energy_tasks,
         holding_optimum,
         holding_sensors,
+        fuzz_interrupts,
     )
 }
 """Generator name (the marker's NAME) → function(root, **args) → Markdown."""
