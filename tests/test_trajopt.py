@@ -85,7 +85,7 @@ def test_qp_subproblem_satisfies_kkt_and_matches_cvxpy():
     problem = planner.problem(duration=2.0)
     x0 = planner.warm_start(problem)
     _, qp = problem.subproblem(x0, proximal=1e2)
-    out = solve_qp(qp, "clarabel")
+    out = solve_qp(qp, TrajoptSettings().backend)  # the default backend
     assert out.status == "optimal"
     kkt = qp.kkt_residuals(out.d, out.z, out.y)
     scale = max(1.0, np.abs(qp.q).max())

@@ -22,11 +22,22 @@ from ...exceptions import ParameterError
 from ...schema import Context, Spec
 from ..limits.velocity import DEFAULT_V_MAX
 
-__all__ = ["BACKENDS", "DEFAULT_A_MAX", "SettingsSpec", "TrajoptSettings"]
+__all__ = ["BACKENDS", "DEFAULT_A_MAX", "SettingsSpec", "TrajoptSettings", "resolve_backend"]
 
-BACKENDS = ("clarabel", "osqp", "piqp", "proxqp", "highs")
-"""The qpsolvers backends with a sparse interface the SQP accepts (docs/trajopt.md,
-"Backends", for the measurement that chose the default)."""
+BACKENDS = ("auto", "piqp", "clarabel", "osqp", "proxqp", "highs")
+"""The qpsolvers backends with a sparse interface the SQP accepts; ``auto`` is PIQP
+where it is installed (the ``backends`` extra), else Clarabel (which cvxpy brings):
+docs/trajopt.md, "Backends", for the measurement that chose them."""
+
+
+def resolve_backend(name: str) -> str:
+    """The backend ``name`` stands for (``auto``: piqp if qpsolvers has it, else clarabel)."""
+    if name != "auto":
+        return name
+    import qpsolvers
+
+    return "piqp" if "piqp" in qpsolvers.available_solvers else "clarabel"
+
 
 DEFAULT_A_MAX = (0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 2.0, 2.0, 2.0)
 """The shipped bounds on ζ̇ [m/s², rad/s²] for [u, v, w, p, q, r, q̇1, q̇2, q̇3]."""
@@ -89,7 +100,8 @@ class TrajoptSettings:
         scenario's true payload (:meth:`declared_payload`). The paper's
         controller makes no such assumption.
     backend
-        The qpsolvers backend of the QP subproblems (:data:`BACKENDS`).
+        The qpsolvers backend of the QP subproblems (:data:`BACKENDS`; ``auto``:
+        :func:`resolve_backend`).
     max_iterations
         SQP iterations at most.
     kkt_tolerance
@@ -121,7 +133,7 @@ class TrajoptSettings:
     a_max: tuple[float, ...] = DEFAULT_A_MAX
     payload_mass: float | None = None
     payload_net_weight: float | None = None
-    backend: str = "clarabel"
+    backend: str = "auto"
     max_iterations: int = 40
     kkt_tolerance: float = 1e-4
     feasibility_tolerance: float = 1e-6

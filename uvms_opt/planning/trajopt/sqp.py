@@ -1,4 +1,4 @@
-r"""The SQP: sparse QP steps, an l1 merit function and a backtracking line search.
+r"""The SQP: sparse QP steps, an l1 merit function, corrections and a proximal step control.
 
 From x_k, the QP of :meth:`~.problem.TrajoptProblem.subproblem` gives the
 step d and multipliers (λ on the inequality rows, y on the equalities). The
@@ -8,19 +8,22 @@ iterate is accepted as a KKT point (``optimal``) when
     feasibility_tolerance of its bounds
 
 (λ from the QP at x_k: the first-order conditions of the problem linearized at
-x_k). Otherwise the step is taken along d with the largest α ∈ {1, ½, ¼, …}
-that satisfies Armijo's condition on the l1 merit function
+x_k). Otherwise a step must satisfy Armijo's condition on the l1 merit function
 
-    φ_μ(x) = f(x) + μ v(x),   v = Σ excess of the scaled rows + Σ |A x − b|,
+    φ_μ(x) = f(x) + μ v(x),   v = Σ excess of the scaled inequality rows,
 
-    φ_μ(x + α d) ≤ φ_μ(x) + 10⁻⁴ α (∇fᵀd − μ v(x)),
+    φ_μ(x + s) ≤ φ_μ(x) + 10⁻⁴ (∇fᵀd − μ v(x))
 
-μ raised to 1.5 ‖(λ, y)‖_∞ + 1 whenever the multipliers exceed it (so d is a
-descent direction of φ_μ). Each accepted iteration lowers φ_μ at the μ it used
-(:class:`IterationRecord` keeps both values). It stops with
-``max_iterations``, with ``infeasible`` when a QP subproblem has no solution
-(the rows of least slack named) or with ``line_search_failed`` — never a
-silent success.
+(the linear equalities are kept exactly by every step), μ raised to
+1.5 ‖λ‖_∞ + 1 whenever the multipliers exceed it (so d is a descent direction
+of φ_μ). Tried in turn: s = d; up to three second-order corrections (the rows
+re-linearized at x + d, same P and q); the QP again with its proximal weight ρ
+×4 (up to 8 times); d backtracked by halves. ρ then follows the ratio of the
+actual to the predicted merit decrease (÷4 above 0.75, ×4 below 0.25). Each
+accepted iteration lowers φ_μ at the μ it used (:class:`IterationRecord` keeps
+both values). It stops with ``max_iterations``, with ``infeasible`` when a QP
+subproblem has no solution (the rows of least slack named), with
+``line_search_failed`` or ``qp_failed`` — never a silent success.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from .problem import Evaluation, QPSubproblem, TrajoptProblem
+from .settings import resolve_backend
 
 __all__ = [
     "BACKEND_OPTIONS",
@@ -188,6 +192,7 @@ class SQPResult:
 
 def solve_qp(qp: QPSubproblem, backend: str) -> QPOutcome:
     """Solve ``qp`` with the qpsolvers ``backend`` (sparse), checked by its KKT residuals."""
+    backend = resolve_backend(backend)
     problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b)
     t0 = time.perf_counter()
     try:
@@ -233,6 +238,7 @@ def _says_infeasible(extras: dict[str, Any]) -> bool:
 
 def _least_slack_rows(qp: QPSubproblem, backend: str, count: int = 3) -> str:
     """The rows an elastic QP must relax most to admit a step (the named cause of infeasibility)."""
+    backend = resolve_backend(backend)
     qp = qp.with_rows(np.isfinite(qp.lower) | np.isfinite(qp.upper))
     G0, h0 = qp.G, qp.h
     n, r = qp.n_variables, h0.size
