@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["FEAS_TOL", "cascade", "level_qp", "n_active", "unconstrained"]
+__all__ = ["FEAS_TOL", "cascade", "checked_cascade", "level_qp", "n_active", "unconstrained"]
 
 FEAS_TOL = 1e-9
 """Added to h_z below the top level [constraint units]: the optimum above lies on its
@@ -184,6 +184,33 @@ def cascade(
             ranks[k] = rank
         start = stop
     return L, origin, basis, ranks, dofs
+
+
+@njit(cache=True)
+def checked_cascade(
+    A_all: np.ndarray,
+    b_all: np.ndarray,
+    rows: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    anchor: np.ndarray,
+    rcond: float,
+    reg: float,
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`cascade`, or first level −1 (nothing solved) where the box contradicts itself.
+
+    A box with some ``lb > ub`` needs the relaxation before any level
+    (:func:`~.solve.solve_stack`); checked here to save the strict step a call.
+    """
+    for i in range(lb.shape[0]):
+        if lb[i] > ub[i]:
+            n = lb.shape[0]
+            L = rows.shape[0]
+            return (-1, np.zeros(n), np.eye(n), np.zeros(L, dtype=np.int64),
+                    np.zeros(L, dtype=np.int64))  # fmt: skip
+    return cascade(A_all, b_all, rows, lb, ub, G, h, anchor, rcond, reg)
 
 
 @njit(cache=True)

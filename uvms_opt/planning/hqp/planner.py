@@ -21,6 +21,7 @@ from ...model.coordinates import velocity_names
 from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
 from ..limits import Limit
+from ..limits.fused import fuse_limits
 from ..limits.velocity import default_v_max
 from ..planner import KinematicPlanner, Plan, build_tasks
 from ..roll import StaticRoll
@@ -153,11 +154,13 @@ class HierarchicalPlanner(KinematicPlanner):
             raise ParameterError("variables", "a static-roll plan needs the roll rate p fixed")
         self.levels = tuple(tasks for _, tasks in stack)
         self.limits = tuple(limits)
+        self._fused = fuse_limits(self.limits, model.n_dof)  # None: the general path
         self.level_names = names
         self.observer: ProblemObserver | None = None
         self.metric: np.ndarray | None = None  # Q of the shipped stack (build_hqp_planner)
         self._stack = tuple(stack)
         self._scaling = actuator_scaling(model)
+        self._size = model.n_dof
         self._zero = np.zeros(model.n_dof)
         self._zero.setflags(write=False)
         labels = velocity_names(model.n_joints)
@@ -204,7 +207,10 @@ class HierarchicalPlanner(KinematicPlanner):
             Disturbance estimate δ̂ (6+n,) [N, N·m] (default 0).
         """
         step = self.step_context(conf, t, zeta_prev, delta_hat)
-        return build_task_stack(step, self._stack, self.limits, self._box_labels)
+        fused = self._fused
+        if fused is None or fused.limits is not self.limits:  # limits replaced after building
+            return build_task_stack(step, self._stack, self.limits, self._box_labels)
+        return build_task_stack(step, self._stack, fused, self._box_labels)
 
     # ------------------------------------------------------------------ solving
     def solve(
@@ -222,7 +228,7 @@ class HierarchicalPlanner(KinematicPlanner):
         relaxation. Inputs that are not numbers are refused first
         (:meth:`step`, "Invalid input").
         """
-        invalid = screen(self.model.n_dof, conf.xi, "conf.xi", t, zeta_prev, delta_hat)
+        invalid = screen(self._size, conf.xi, "conf.xi", t, zeta_prev, delta_hat)
         if invalid is not None:
             return refused_step(self.level_names, self.index, self.model.n_dof, invalid, zeta_prev)
         return self._solve(conf, t, zeta_prev, delta_hat)
@@ -230,14 +236,14 @@ class HierarchicalPlanner(KinematicPlanner):
     def _solve(self, conf: Configuration, t: float, zeta_prev: np.ndarray | None,
                delta_hat: np.ndarray | None) -> HQPResult:  # fmt: skip
         stack = self.build_stack(conf, t, zeta_prev, delta_hat)
-        fallback = None if zeta_prev is None else np.asarray(zeta_prev, float)[self.index]
-        result = solve_stack(stack, self.solver, fallback, self.observer)
+        # the fallback: ζ_prev on the variables (the stack's anchor; zero without ζ_prev)
+        result = solve_stack(stack, self.solver, stack.anchor, self.observer)
         if stack.widened:  # reported like a relaxation: the bound was not kept
-            result = replace(
-                result,
-                status=_worst([result.status, "relaxed"]),
-                relaxed=(*result.relaxed, *stack.widened),
-            )
+            result = HQPResult(
+                result.zeta, _worst([result.status, "relaxed"]), result.relaxation,
+                (*result.relaxed, *stack.widened), result.solve_time, result.wall_time,
+                result.outcome,
+            )  # fmt: skip
         return result
 
     def velocity(

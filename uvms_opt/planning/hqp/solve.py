@@ -30,7 +30,7 @@ from ...exceptions import ParameterError
 from ...qp import QPResult, solve
 from ...qp.checks import INVALID_INPUT, within_range
 from ...qp.daqp_native import solve_daqp
-from .kernels import cascade, n_active, unconstrained
+from .kernels import checked_cascade, n_active, unconstrained
 from .settings import HQPSettings, SolverSettings
 from .stack import (
     LevelProblem,
@@ -39,6 +39,7 @@ from .stack import (
     build_relaxation,
     build_weighted,
     constraint_rows,
+    weighted_objective,
 )
 
 __all__ = ["HQPResult", "LevelResult", "ProblemObserver", "solve_stack"]
@@ -295,10 +296,12 @@ def solve_stack(
         s = settings
     state = _Relaxation(stack, s, observer)
     L = len(stack.levels)
-    # Contradictory bounds: no backend is asked before relaxing.
-    if (stack.lb > stack.ub).any() and not state.relax():
-        return _report(stack, fallback, [state.failure] * L, [0] * L, [0] * L, [0.0] * L,
-                       state, 0.0, solved=False)  # fmt: skip
+    # Contradictory bounds: no backend is asked before relaxing (the shortcut cascade of
+    # the strict mode checks them itself: _solve_strict).
+    if (s.mode == "weighted" or not s.shortcut or observer is not None) and (
+        stack.lb > stack.ub
+    ).any() and not state.relax():
+        return _failed(state, fallback)
     try:
         if s.mode == "weighted":
             return _solve_weighted(state, fallback)
@@ -351,13 +354,30 @@ class _Relaxation:
         return problem
 
 
-def _solve_weighted(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
+def _weighted(state: _Relaxation) -> QPResult:
+    """The weighted QP of the constraints in use, solved (:func:`_solve`)."""
     s = state.settings
+    if not s.shortcut or state.observer is not None:
+        return _solve(state.built(build_weighted(state.work, s.weight_base), "hqp weighted"), s)
+    # _solve's shortcut on P and q alone: the Problem is only built for the backend.
+    work = state.work
+    P, q = weighted_objective(work, s.weight_base)
+    t0 = time.perf_counter()
+    x, feasible = unconstrained(P, q, work.G, work.h, work.lb, work.ub)
+    if feasible:
+        return QPResult(x, "optimal", _SHORTCUT, time.perf_counter() - t0)
+    has_g = work.G.shape[0] > 0
+    return _backend(qpsolvers.Problem(P, q, work.G if has_g else None,
+                                      work.h if has_g else None, None, None, work.lb,
+                                      work.ub), s)  # fmt: skip
+
+
+def _solve_weighted(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
     L = len(state.stack.levels)
-    res = _solve(state.built(build_weighted(state.work, s.weight_base), "hqp weighted"), s)
+    res = _weighted(state)
     solve_time = res.solve_time
     if not res.found and state.relax():
-        res = _solve(state.built(build_weighted(state.work, s.weight_base), "hqp weighted"), s)
+        res = _weighted(state)
         solve_time += res.solve_time
     found = res.found and res.x is not None
     status = state.ok_status if found else res.status
@@ -383,11 +403,15 @@ def _solve_strict(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
         # Every level built and answered by its unconstrained optimum, in one kernel,
         # as long as that optimum is feasible; the backend takes over from there.
         levels = stack.levels
-        first, o, z, r, d = cascade(
+        first, o, z, r, d = checked_cascade(
             np.concatenate([lv.A for lv in levels]), np.concatenate([lv.b for lv in levels]),
             np.array([lv.A.shape[0] for lv in levels]), stack.lb, stack.ub, stack.G, stack.h,
             stack.anchor if stack.anchor is not None else np.zeros(stack.n), s.rcond, s.reg,
         )  # fmt: skip
+        if first < 0:  # contradictory bounds: relaxed first (solve_stack's check)
+            if not state.relax():
+                return _failed(state, fallback)
+            first = 0
         ranks[:first] = r[:first].tolist()
         dofs[:first] = d[:first].tolist()
         if first == L:
@@ -433,6 +457,13 @@ def _solve_strict(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
             statuses[k] = res.status
     return _report(state.work, origin if solved else fallback, statuses, ranks, dofs,
                    times, state, sum(times), solved=solved, fallback=fallback)  # fmt: skip
+
+
+def _failed(state: _Relaxation, fallback: np.ndarray | None) -> HQPResult:
+    """No level solved: contradictory bounds that could not be relaxed."""
+    L = len(state.stack.levels)
+    return _report(state.stack, fallback, [state.failure] * L, [0] * L, [0] * L, [0.0] * L,
+                   state, 0.0, solved=False)  # fmt: skip
 
 
 def _report(

@@ -21,7 +21,12 @@ import qpsolvers
 
 from ...exceptions import DimensionError, ParameterError
 from ..closed_form import RCOND
+from ..limits.fused import FusedLimits
 from ..limits.limit import Limit
+from ..tasks.coordination import ClosedFormCoordinationTask, CoordinationTask
+from ..tasks.end_effector import EndEffectorTask
+from ..tasks.regularization import RegularizationTask
+from ..tasks.roll import RollTask
 from ..tasks.step import StepContext
 from ..tasks.task import QPTask, apply_weight
 from .checks import (
@@ -51,6 +56,12 @@ __all__ = [
     "level_weights",
     "objective_error",
 ]
+
+
+_SHIPPED_TASKS = frozenset({EndEffectorTask, CoordinationTask, ClosedFormCoordinationTask,
+                            RegularizationTask, RollTask})  # fmt: skip
+"""Exactly these classes (not subclasses) return objectives of the contract's shapes
+whatever their parameters (their tests check it): their per-step checks are skipped."""
 
 
 class Level(NamedTuple):
@@ -159,7 +170,11 @@ class LevelProblem(qpsolvers.Problem):
         rank: int,
         unconstrained: np.ndarray | None = None,
     ) -> None:
-        super().__init__(P, q, G, h, None, None, lb, ub)
+        # qpsolvers.Problem's fields, set as its __init__ would: its checks only reshape a 1-D
+        # matrix or a (1, k) vector, which level_qp never returns (a step's hot path).
+        self.P, self.q, self.G, self.h = P, q, G, h
+        self.A = self.b = None
+        self.lb, self.ub = lb, ub
         self.origin = origin
         self.basis = basis
         self.next_basis = next_basis
@@ -233,17 +248,24 @@ def level_weights(n_levels: int, base: float) -> np.ndarray:
 
 def build_weighted(stack: TaskStack, weight_base: float = 10.0) -> qpsolvers.Problem:
     """The weighted-mode QP: ``min Σ_k w_k ½‖A_k ζ − b_k‖²`` s.t. the hard constraints."""
+    P, q = weighted_objective(stack, weight_base)
+    has_g = stack.G.shape[0] > 0
+    return qpsolvers.Problem(
+        P, q, stack.G if has_g else None, stack.h if has_g else None, None, None, stack.lb, stack.ub
+    )
+
+
+def weighted_objective(
+    stack: TaskStack, weight_base: float = 10.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """P (n, n), q (n,) of :func:`build_weighted`: ``Σ_k w_k A_kᵀA_k``, ``−Σ_k w_k A_kᵀb_k``."""
     w = level_weights(len(stack.levels), weight_base)
     P = np.zeros((stack.n, stack.n))
     q = np.zeros(stack.n)
     for wk, level in zip(w, stack.levels, strict=True):
         P += wk * (level.A.T @ level.A)
         q -= wk * (level.A.T @ level.b)
-    P = 0.5 * (P + P.T)
-    has_g = stack.G.shape[0] > 0
-    return qpsolvers.Problem(
-        P, q, stack.G if has_g else None, stack.h if has_g else None, None, None, stack.lb, stack.ub
-    )
+    return 0.5 * (P + P.T), q
 
 
 def constraint_rows(stack: TaskStack) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -290,7 +312,7 @@ def build_relaxation(stack: TaskStack, eps: float = 1e-8) -> qpsolvers.Problem:
 def build_task_stack(
     step: StepContext,
     levels: Sequence[tuple[str, Sequence[QPTask]]],
-    limits: Sequence[Limit],
+    limits: Sequence[Limit] | FusedLimits,
     box_labels: tuple[str, ...] = (),
 ) -> TaskStack:
     """The :class:`TaskStack` of one step: every level's objectives, every limit's rows.
@@ -305,7 +327,9 @@ def build_task_stack(
         (:func:`~uvms_opt.planning.tasks.task.apply_weight`).
     limits
         The hard constraints: box bounds are intersected (the tightest
-        wins), rows concatenated in order.
+        wins), rows concatenated in order; or the shipped ones as
+        :class:`~uvms_opt.planning.limits.fused.FusedLimits` (one call, the
+        same numbers).
     box_labels
         Names of the variables (n,) for reports.
 
@@ -319,6 +343,51 @@ def build_task_stack(
     idx = step.variables
     size = step.size
     n = idx.shape[0]
+    if isinstance(limits, FusedLimits):  # the shipped limits in one call, the same numbers
+        lb_v, ub_v, G, h, labels, widened = limits.evaluate(step)
+    else:
+        lb_v, ub_v, G, h, labels, widened = _constraints(step, limits, idx, n, size)
+    built = []
+    for name, tasks in levels:
+        if len(tasks) == 1:  # _on_variables inlined: the shipped stacks' hot path
+            task = tasks[0]
+            try:
+                obj = task.compute_qp_objective(step)
+            except ParameterError as e:
+                raise _placed(e, _level(levels, tasks), 0, task) from None
+            if type(task) in _SHIPPED_TASKS:  # objectives of the contract's shapes (tested)
+                A, b, on_variables = obj
+            else:
+                try:
+                    A, b, on_variables = obj.A, obj.b, obj.on_variables
+                    cols = n if on_variables else size
+                    if A.ndim != 2 or b.ndim != 1 or A.shape != (b.shape[0], cols):
+                        raise objective_error(_level(levels, tasks), 0, task, obj, step, n, size)
+                except (AttributeError, TypeError, IndexError):
+                    raise objective_error(_level(levels, tasks), 0, task, obj, step, n,
+                                          size) from None  # fmt: skip
+            w = task.weight
+            if w is not None:
+                A, b = _weigh(w, A, b, _level(levels, tasks), 0, task)
+            if not on_variables:
+                A = _columns(A, idx)
+        else:
+            parts = [_on_variables(_level(levels, tasks), j, task, step, idx, n, size)
+                     for j, task in enumerate(tasks)]
+            A = np.concatenate([a for a, _ in parts])
+            b = np.concatenate([b for _, b in parts])
+        built.append(Level(name, A, b))
+    return TaskStack(
+        levels=tuple(built), lb=lb_v, ub=ub_v, G=G, h=h, coordinates=idx, size=size,
+        box_labels=box_labels, row_labels=labels, anchor=step.zeta_prev.take(idx),
+        widened=widened,
+    )  # fmt: skip
+
+
+def _constraints(
+    step: StepContext, limits: Sequence[Limit], idx: np.ndarray, n: int, size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...], tuple[str, ...]]:
+    """Every limit's constraint, checked: the box on the variables, the rows, labels, widened."""
     boxes: list[tuple[np.ndarray, np.ndarray]] = []
     g_parts: list[np.ndarray] = []
     h_parts: list[np.ndarray] = []
@@ -370,37 +439,7 @@ def build_task_stack(
         G, h = g_parts[0], h_parts[0]
     else:
         G, h = np.concatenate(g_parts), np.concatenate(h_parts)
-    built = []
-    for name, tasks in levels:
-        if len(tasks) == 1:  # _on_variables inlined: the shipped stacks' hot path
-            task = tasks[0]
-            try:
-                obj = task.compute_qp_objective(step)
-            except ParameterError as e:
-                raise _placed(e, _level(levels, tasks), 0, task) from None
-            try:
-                A, b, on_variables = obj.A, obj.b, obj.on_variables
-                cols = n if on_variables else size
-                if A.ndim != 2 or b.ndim != 1 or A.shape != (b.shape[0], cols):
-                    raise objective_error(_level(levels, tasks), 0, task, obj, step, n, size)
-            except (AttributeError, TypeError, IndexError):
-                raise objective_error(_level(levels, tasks), 0, task, obj, step, n, size) from None
-            w = task.weight
-            if w is not None:
-                A, b = _weigh(w, A, b, _level(levels, tasks), 0, task)
-            if not on_variables:
-                A = A[:, idx]
-        else:
-            parts = [_on_variables(_level(levels, tasks), j, task, step, idx, n, size)
-                     for j, task in enumerate(tasks)]
-            A = np.concatenate([a for a, _ in parts])
-            b = np.concatenate([b for _, b in parts])
-        built.append(Level(name, A, b))
-    return TaskStack(
-        levels=tuple(built), lb=lb_v, ub=ub_v, G=G, h=h, coordinates=idx, size=size,
-        box_labels=box_labels, row_labels=labels, anchor=step.zeta_prev[idx],
-        widened=widened,
-    )  # fmt: skip
+    return lb_v, ub_v, G, h, labels, widened
 
 
 def _on_variables(
@@ -420,7 +459,12 @@ def _on_variables(
     w = task.weight
     if w is not None:
         A, b = _weigh(w, A, b, k, j, task)
-    return (A, b) if on_variables else (A[:, idx], b)
+    return (A, b) if on_variables else (_columns(A, idx), b)
+
+
+def _columns(A: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``A[:, idx]``, the same F-ordered copy, at half the cost of the fancy index."""
+    return A.T.take(idx, 0).T
 
 
 def _weigh(

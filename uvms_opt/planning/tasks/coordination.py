@@ -6,7 +6,8 @@ Also its closed-form-equivalent form for the hierarchical QP,
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -148,6 +149,34 @@ def _coordination_target(
     return out
 
 
+try:  # the gufunc behind np.linalg.svd, without its per-call error-state context
+    from numpy.linalg import _umath_linalg
+
+    _SVD: Any = _umath_linalg.svd_s
+except (ImportError, AttributeError):  # pragma: no cover - another numpy
+    _SVD = None
+
+
+def pinv(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.pinv(a, rcond=RCOND)`` for a real (k, m) ``a``, bit for bit, at half its cost.
+
+    The same thin SVD (LAPACK gesdd), cut and products as numpy's pinv,
+    without its generic preparation and error-state context (most of its
+    time at these sizes). Entries that are not numbers (or an SVD that does
+    not converge) go to numpy's pinv, which raises its ``LinAlgError``.
+    """
+    if (_SVD is None or a.dtype != np.float64 or a.ndim != 2 or a.size == 0
+            or not math.isfinite(np.add.reduce(a, axis=None))):  # fmt: skip
+        return np.linalg.pinv(a, rcond=RCOND)
+    u, s, vt = _SVD(a, signature="d->ddd")
+    if not math.isfinite(s[0]):
+        return np.linalg.pinv(a, rcond=RCOND)
+    large = s > RCOND * s[0]  # s descending: s[0] is amax(s)
+    s = np.divide(1.0, s, where=large, out=s)
+    s[~large] = 0.0
+    return np.matmul(vt.T, np.multiply(s[:, None], u.T))
+
+
 class ClosedFormCoordinationTask(QPTask):
     r"""The coordination task in the form that reproduces the closed form: ``‖ζ − J_s^+ v_s‖²_Q``.
 
@@ -183,9 +212,9 @@ class ClosedFormCoordinationTask(QPTask):
     def compute_qp_objective(self, step: StepContext) -> Objective:
         """``[R_Q; √α R_Q K½] ζ ≈ [R_Q J_s^+ v_s; 0]`` on the variables."""
         v = step.variables
-        j_s = step.jacobian(self.coordination)[:, v]
+        j_s = step.jacobian(self.coordination).T.take(v, 0).T  # [:, v], the same copy
         v_s = step.target(self.coordination)
-        zeta_s = np.linalg.pinv(j_s, rcond=RCOND) @ v_s
+        zeta_s = pinv(j_s) @ v_s
         r_q = self.metric.factor(v)
         b = r_q @ zeta_s
         if self.self_motion is None:
