@@ -18,10 +18,16 @@ import numpy as np
 from numba import njit
 
 from ...model.dynamics import inverse_dynamics
-from ...model.kinematics import state_transform
+from ...model.kinematics import end_effector_jacobian, frame_poses, state_transform
 from ...model.uvms import UVMSModel
 
-__all__ = ["DynamicsArrays", "dynamics_arrays", "point_values", "point_values_and_jacobians"]
+__all__ = [
+    "DynamicsArrays",
+    "dynamics_arrays",
+    "ee_curvature",
+    "point_values",
+    "point_values_and_jacobians",
+]
 
 _EPS_TIME = 1e-6  # [s]: the central difference of J_ξ along ξ̇
 _EPS = 1e-6  # the central difference of the Jacobians (m, rad, per s, per s²)
@@ -171,3 +177,46 @@ def point_values_and_jacobians(
                 dz[i, :, col] = (zp - zm) / (2.0 * _EPS)
                 dzd[i, :, col] = (zdp - zdm) / (2.0 * _EPS)
     return f, z, zd, df, dz, dzd
+
+
+@njit(cache=True)
+def _ee_state_jacobian(
+    xi: np.ndarray, mount_rotation: np.ndarray, mount_position: np.ndarray, dh: np.ndarray
+) -> np.ndarray:
+    """∂e_E/∂ξ ≈ J(ξ) J_ξ(ξ) (6, 6+n) (exact for the position, at zero error for the attitude)."""
+    rot, pos = frame_poses(xi, mount_rotation, mount_position, dh)
+    return end_effector_jacobian(rot, pos) @ state_transform(xi)
+
+
+@njit(cache=True)
+def ee_curvature(
+    xi: np.ndarray,
+    lam: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+) -> np.ndarray:
+    """Σ_a λ_ia ∇²e_a at each point (n_p, 6+n, 6+n), central differences of J J_ξ, made PSD.
+
+    ``lam`` (n_p, 6); a point whose λ are all zero gets a zero block.
+    """
+    n_p, m = xi.shape
+    out = np.zeros((n_p, m, m))
+    eps = 1e-6
+    for i in range(n_p):
+        if not np.any(lam[i] != 0.0):
+            continue
+        H = np.empty((m, m))
+        for j in range(m):
+            xp = xi[i].copy()
+            xm = xi[i].copy()
+            xp[j] += eps
+            xm[j] -= eps
+            jp = _ee_state_jacobian(xp, mount_rotation, mount_position, dh)
+            jm = _ee_state_jacobian(xm, mount_rotation, mount_position, dh)
+            dj = (jp - jm) / (2.0 * eps)
+            H[j] = lam[i] @ dj
+        H = 0.5 * (H + H.T)
+        w, v = np.linalg.eigh(H)
+        out[i] = (v * np.maximum(w, 0.0)) @ v.T
+    return out

@@ -39,7 +39,7 @@ from ...model.uvms import UVMSModel
 from ..tasks.coordination import CoordinationTask
 from ..tasks.step import actuator_scaling
 from ..trajectories import Trajectory
-from .kernels import dynamics_arrays, point_values, point_values_and_jacobians
+from .kernels import dynamics_arrays, ee_curvature, point_values, point_values_and_jacobians
 from .settings import TrajoptSettings
 from .spline import CubicBSpline
 from .subproblem import QPSubproblem
@@ -332,20 +332,6 @@ class TrajoptProblem:
                 jac[i] = J @ self.model.state_transform(xi[i])
         return e, jac
 
-    def _ee_curvature(self, xi: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """Σ_a λ_a ∇²e_a (6+n, 6+n) at ξ, by central differences of ∂e/∂ξ = J J_ξ, made PSD."""
-        m = self.size
-        H = np.empty((m, m))
-        eps = 1e-6
-        for j in range(m):
-            step = np.zeros(m)
-            step[j] = eps
-            jp = self.model.jacobian(xi + step) @ self.model.state_transform(xi + step)
-            jm = self.model.jacobian(xi - step) @ self.model.state_transform(xi - step)
-            H[j] = lam @ (jp - jm) / (2.0 * eps)
-        w, v = np.linalg.eigh(0.5 * (H + H.T))
-        return (v * np.maximum(w, 0.0)) @ v.T
-
     def _curvature_matrix(self, xi: np.ndarray, multipliers: np.ndarray) -> sp.csr_matrix:
         """The end-effector rows' share of the Lagrangian's Hessian, convexified, (n_x, n_x).
 
@@ -357,9 +343,11 @@ class TrajoptProblem:
         lam = multipliers.reshape(self.n_points, self.rows_per_point)[:, :6] / self.ee_tol
         rows, cols, vals = [], [], []
         local = self._local_cols()
+        a = self._dyn
+        curvature = ee_curvature(xi, np.ascontiguousarray(lam), a.mount_rotation,
+                                 a.mount_position, a.dh)  # fmt: skip
         for i in np.flatnonzero(np.any(lam != 0.0, axis=1)):
-            H = self._ee_curvature(xi[i], lam[i])
-            block = np.kron(np.outer(self._w0[i], self._w0[i]), H)
+            block = np.kron(np.outer(self._w0[i], self._w0[i]), curvature[i])
             c = local[i]
             rows.append(np.repeat(c, 4 * m))
             cols.append(np.tile(c, 4 * m))
