@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import shutil
 import subprocess
@@ -345,7 +346,11 @@ def main() -> int:
     slowest = (worst["paired_ratio"] - 1.0) * 100.0
     print(f"slowest row against before: {worst['name']} ({slowest:+.1f} %)")
     if args.save:
-        command = "python benchmarks/bench_ab.py " + " ".join(sys.argv[1:])
+        argv = sys.argv[1:]
+        if "--workdir" in argv:  # a local cache, not part of what was measured
+            k = argv.index("--workdir")
+            argv = argv[:k] + argv[k + 2 :]
+        command = "python benchmarks/bench_ab.py " + " ".join(argv)
         save(command, args, pinned, results, identical, differences)
     return 0
 
@@ -355,7 +360,8 @@ def save(command: str, args: argparse.Namespace, pinned: bool, results: list[dic
     """``benchmarks/results/ab.json`` and ``ab.md``."""
     machine = machine_info()
     record = {"command": command, "before": args.before, "after": args.after or "working tree",
-              "machine": machine, "pinned_to_one_core": pinned, "plans_bit_identical": plans,
+              "machine": machine, "pinned_to_one_core": pinned, "load_average": os.getloadavg(),
+              "plans_bit_identical": plans,
               "plans_max_zeta_difference": differences,
               "rows": results}  # fmt: skip
     atomic_write_json(RESULTS / "ab.json", record)
@@ -364,12 +370,19 @@ def save(command: str, args: argparse.Namespace, pinned: bool, results: list[dic
         f"# Paired A/B: {args.before} against {args.after or 'the working tree'}", "",
         f"Command: `{command}`  ",
         f"Machine: {machine['cpu']}, {machine['cores']} cores, pinned to one: {pinned}, "
-        f"Python {machine['python']}, numpy {v['numpy']}, numba {v['numba']}", "",
+        f"Python {machine['python']}, numpy {v['numpy']}, numba {v['numba']}; load average "
+        f"{', '.join(f'{x:.1f}' for x in record['load_average'])} (1, 5, 15 min) at the end",
+        "",
+        "Paired ratio: 1 + (median of the paired differences) / (median before); < 1 is faster.",
+        "",
         "| row | before µs | after µs | paired diff µs | paired ratio | calls |",
         "|---|---|---|---|---|---|",
         *(f"| {r['name']} | {r['before_us']:.2f} | {r['after_us']:.2f} | "
           f"{r['paired_diff_us']:+.2f} | {r['paired_ratio']:.3f} | {r['calls']} |"
           for r in results), "",
+        f"Plans bit-identical in both versions: {', '.join(plans) or 'none'}.",
+        *(f"Plans that differ: {key}, max |ζ_after − ζ_before| = {d:.3g}."
+          for key, d in differences.items()), "",
     ]  # fmt: skip
     atomic_write_text(RESULTS / "ab.md", "\n".join(lines))
 

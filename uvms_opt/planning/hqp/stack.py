@@ -259,13 +259,24 @@ def weighted_objective(
     stack: TaskStack, weight_base: float = 10.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """P (n, n), q (n,) of :func:`build_weighted`: ``Σ_k w_k A_kᵀA_k``, ``−Σ_k w_k A_kᵀb_k``."""
-    w = level_weights(len(stack.levels), weight_base)
+    w = _weights(len(stack.levels), float(weight_base))
     P = np.zeros((stack.n, stack.n))
     q = np.zeros(stack.n)
     for wk, level in zip(w, stack.levels, strict=True):
-        P += wk * (level.A.T @ level.A)
-        q -= wk * (level.A.T @ level.b)
+        a_t = level.A.T
+        if wk == 1.0:  # the lowest level: 1 · x is x, one product less
+            P += a_t @ level.A
+            q -= a_t @ level.b
+        else:
+            P += wk * (a_t @ level.A)
+            q -= wk * (a_t @ level.b)
     return 0.5 * (P + P.T), q
+
+
+@lru_cache(maxsize=16)
+def _weights(n_levels: int, base: float) -> tuple[float, ...]:
+    """:func:`level_weights` as floats, once per stack size."""
+    return tuple(float(w) for w in level_weights(n_levels, base))
 
 
 def constraint_rows(stack: TaskStack) -> tuple[np.ndarray, np.ndarray, list[str]]:

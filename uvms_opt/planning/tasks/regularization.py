@@ -55,7 +55,6 @@ class MetricFactor:
         self._r = np.zeros((0, 0))
         self._k_zeta: np.ndarray | None = None
         self._stacked = np.zeros((0, 0))
-        self._row_scale = np.zeros(0)
 
     def factor(self, variables: np.ndarray) -> np.ndarray:
         """R_Q (n_v, n_v) on the variables."""
@@ -75,10 +74,11 @@ class MetricFactor:
         if self._k_zeta is not k_zeta:
             r_k = r * np.sqrt(k_zeta[variables])[None, :]  # R_Q K^{1/2}
             self._stacked = np.ascontiguousarray(np.concatenate((r, r_k)))
-            self._row_scale = np.ones(2 * variables.shape[0])
             self._k_zeta = k_zeta
-        self._row_scale[variables.shape[0] :] = sqrt_alpha
-        return self._stacked * self._row_scale[:, None]
+        out = self._stacked * sqrt_alpha  # the lower rows; the upper ones copied back
+        n = variables.shape[0]
+        out[:n] = self._stacked[:n]
+        return out
 
 
 class RegularizationTask(QPTask):
