@@ -58,7 +58,7 @@ BACKEND_OPTIONS: dict[str, dict[str, Any]] = {
     "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
     "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 20000},
     "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
-    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 2000},
     "highs": {},
 }
 """The accuracy each backend is asked for (docs/trajopt.md, "Backends")."""
