@@ -225,6 +225,7 @@ class TrajoptProblem:
         self.rows_per_point = lo.size
         self.lower = np.tile(lo, self.n_points)
         self.upper = np.tile(hi, self.n_points)
+        self._jerk = self.spline.jerk_matrix()
         self._linear_rows = self._linear_matrix()
         self._eq_A, self._eq_b = self._equalities()
         self._quad_J = self._quadratic_residual_matrix()
@@ -290,7 +291,7 @@ class TrajoptProblem:
             blocks = blocks * np.sqrt(s.coordination_weight * self.weights)[:, None, None]
             parts.append(self._block_matrix(blocks))
         if s.smoothness_weight > 0.0:
-            parts.append(np.sqrt(s.smoothness_weight * self.spline.h) * self.spline.jerk_matrix())
+            parts.append(np.sqrt(s.smoothness_weight * self.spline.h) * self._jerk)
         if not parts:
             return sp.csr_matrix((0, self.spline.n_variables))
         return sp.vstack(parts, format="csr")
@@ -374,7 +375,7 @@ class TrajoptProblem:
             s.coordination_weight * float(np.sum(eta_err**2, axis=1) @ self.weights)
             if self.eta_sd is not None else 0.0
         )  # fmt: skip
-        jerk = self.spline.jerk_matrix() @ x if s.smoothness_weight > 0.0 else np.zeros(0)
+        jerk = self._jerk @ x if s.smoothness_weight > 0.0 else np.zeros(0)
         smoothness = s.smoothness_weight * self.spline.h * float(jerk @ jerk)
         rows = self._rows(xi, f, z, zd, e)
         excess = np.maximum(rows - self.upper, 0.0) + np.maximum(self.lower - rows, 0.0)
