@@ -173,3 +173,21 @@ def test_cli_refuses_a_bad_setting_with_one_line_and_status_2(tmp_path):
     assert "planner.trajopt.knot_spacing" in run.stderr
     assert "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_hull_clearance_of_the_initial_arm_and_of_the_plan(short_plan):
+    from uvms_opt.planning.trajopt import hull_clearance
+
+    model = nominal_model(load("line"))
+    c = hull_clearance(model, model.initial_state()[0])
+    # link 1 runs along x_B 0.2 m below the axis: 0.2 − 0.13 (hull radius) − 0.03 (its radius)
+    assert c.summary()["link1"] == pytest.approx(0.04, abs=1e-12)
+    # the payload hangs 0.2 + 0.3 sin 60° + 0.3 m below the axis at x_B = 0.85 m (within
+    # the hull's length): that less the hull's radius
+    assert c.summary()["payload"] == pytest.approx(0.5 + 0.15 * np.sqrt(3) - 0.13, abs=1e-9)
+    # a configuration that swings the last link up through the hull is caught
+    up = model.initial_state()[0].copy()
+    up[7], up[8] = np.radians(60.0), np.radians(120.0)
+    assert hull_clearance(model, up).minimum < 0.0
+    assert set(short_plan.hull_clearance) == {"link1", "link2", "link3", "payload"}
+    assert short_plan.summary()["trajopt"]["hull_clearance_m"] == short_plan.hull_clearance

@@ -9,6 +9,7 @@ through qpsolvers solves it (:mod:`.sqp`); :class:`TrajoptPlanner` returns a
 :class:`~..planner.Plan` like the closed form's (:mod:`.planner`).
 """
 
+from .clearance import HullClearance, hull_clearance
 from .planner import TrajoptPlan, TrajoptPlanner, build_trajopt_planner
 from .problem import Evaluation, QPSubproblem, TrajoptProblem
 from .settings import BACKENDS, TrajoptSettings
@@ -20,6 +21,7 @@ __all__ = [
     "STATUSES",
     "CubicBSpline",
     "Evaluation",
+    "HullClearance",
     "IterationRecord",
     "QPOutcome",
     "QPSubproblem",
@@ -29,6 +31,7 @@ __all__ = [
     "TrajoptProblem",
     "TrajoptSettings",
     "build_trajopt_planner",
+    "hull_clearance",
     "solve_qp",
     "solve_sqp",
 ]

@@ -21,6 +21,7 @@ from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
 from ..planner import KinematicPlanner, Plan, build_planner, build_tasks
 from ..tasks import Configuration
+from .clearance import hull_clearance
 from .kernels import dynamics_arrays, point_values
 from .problem import TrajoptProblem
 from .settings import TrajoptSettings
@@ -55,6 +56,10 @@ class TrajoptPlan(Plan):
         Wall time [s]: warm start, SQP and sampling.
     declared_payload
         (mass [kg], net weight [N]) the plan's dynamics carry.
+    hull_clearance, warm_start_clearance
+        The least clearance of each link and of the payload from the hull
+        over the plan and over its c1 warm start [m] (:mod:`.clearance`: a
+        check, not a constraint of the problem).
     """
 
     sqp_status: str = ""
@@ -65,6 +70,8 @@ class TrajoptPlan(Plan):
     collocation_energy: float = float("nan")
     planning_time: float = float("nan")
     declared_payload: tuple[float, float] = (0.0, 0.0)
+    hull_clearance: dict[str, float] = field(default_factory=dict)
+    warm_start_clearance: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """The closed form's summary and the SQP's outcome (JSON-ready)."""
@@ -77,6 +84,8 @@ class TrajoptPlan(Plan):
             "warm_start_energy": self.warm_start_energy,
             "planning_time_s": self.planning_time,
             "declared_payload": list(self.declared_payload),
+            "hull_clearance_m": self.hull_clearance,
+            "warm_start_hull_clearance_m": self.warm_start_clearance,
             "iterations": [r.as_dict() for r in self.iterations],
         }
         return out
@@ -151,6 +160,7 @@ class TrajoptPlanner(KinematicPlanner):
         spline's value matrix), solved through its sparse KKT system.
         """
         c1 = self._warm.run(problem.xi0, problem.spline.duration)
+        self._warm_clearance = hull_clearance(self.model, c1.xi).summary()
         S = problem.spline.matrix(c1.time, 0)
         A, b = problem.equalities
         n = S.shape[1]
@@ -213,6 +223,8 @@ class TrajoptPlanner(KinematicPlanner):
             warm_start_energy=warm_energy,
             collocation_energy=result.evaluation.predicted_energy,
             planning_time=time.perf_counter() - t0, declared_payload=self.payload,
+            hull_clearance=hull_clearance(self.model, xi).summary(),
+            warm_start_clearance=dict(getattr(self, "_warm_clearance", {})),
         )  # fmt: skip
 
 
