@@ -87,6 +87,9 @@ class HierarchicalPlanner(KinematicPlanner):
         reference the plan follows).
     limits
         Hard constraints (:class:`~uvms_opt.planning.limits.Limit`) kept by every level.
+        The shipped ones, of exactly their classes, are evaluated together in one
+        compiled call with the same numbers (:mod:`~uvms_opt.planning.limits.fused`);
+        a subclass or a limit of one's own is asked every step.
     solver
         :class:`~.settings.SolverSettings` (an :class:`~.settings.HQPSettings`
         stands for its solver part and is kept as :attr:`settings`); default
