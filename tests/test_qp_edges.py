@@ -7,8 +7,8 @@
   (before: ``optimal``, ``infeasible`` or ``failed`` by backend);
 - ``PlannerConfig.from_scenario`` takes a loaded Scenario (before:
   ``AttributeError``);
-- proxqp calls an infeasible 1-variable problem infeasible at the default
-  options (its iteration limit: docs/reliability.md, "Solvers").
+- proxqp calls an infeasible 1-variable problem infeasible within an iteration
+  limit a caller sets (the default is proxsuite's: docs/reliability.md, "Solvers").
 """
 
 from __future__ import annotations
@@ -151,4 +151,4 @@ def test_from_scenario_refuses_anything_else_in_one_line() -> None:
 def test_proxqp_calls_the_infeasible_one_variable_problem_infeasible() -> None:
     p = qpsolvers.Problem(np.eye(1), np.array([-8.0]), A=np.array([[-1.25]]),
                           b=np.array([1.08]), lb=np.array([10.0]))  # fmt: skip
-    assert solve(p, "proxqp").status == "infeasible"
+    assert solve(p, "proxqp", options={"max_iter": 1000}).status == "infeasible"

@@ -68,12 +68,12 @@ _HINTS = {
 }
 
 # Backend options that make the backends agree to their tolerances (docs/benchmarks.md).
-# proxqp's max_iter: its default 10 000 iterations took ≈ 17 s to call a 1-variable problem
-# infeasible; 1000 changes no outcome on the 21 178 QPs the library builds
-# (docs/reliability.md, "Solvers"; docs/data/proxqp_max_iter.json).
+# proxqp keeps proxsuite's default of 10 000 iterations: 1000 left the 21 178 recorded QPs
+# unchanged but made a strict HQP level QP of tests/test_hqp.py infeasible (docs/reliability.md,
+# "proxqp's iteration limit"); an infeasible 1-variable problem then takes ≈ 17 s.
 _OPTIONS: dict[str, dict[str, Any]] = {
     "osqp": {"eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 20000},
-    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000},
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
     "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
     "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
 }
