@@ -100,3 +100,63 @@ def test_number_formats():
     )
     assert pvalue(1.9073486328125e-06) == "1.9e-6" and pvalue(0.1429) == "0.14"
     assert pvalue(0.0014) == "0.0014" and pvalue(None) == "—" and pct(0.35) == "35 %"
+
+
+def _cells(text: str, first: str) -> list[str]:
+    """The cells of the table row of ``text`` whose first cell is ``first``."""
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0] == first:
+            return cells
+    raise AssertionError(f"no row {first!r} in\n{text}")
+
+
+def test_bounds_percentages_take_the_decimals_asked_and_refuse_others(tmp_path):
+    from uvms_opt.campaign.table import read_table
+    from uvms_opt.doc_tables.campaigns import campaign_bounds
+
+    root = _repo(tmp_path, "")
+    rows = read_table(root / EXAMPLE / "table.parquet").to_pylist()
+    k = sum(bool(r["within_bounds"]) for r in rows if r["method"] == "hinf_ekf_c1")
+    n = sum(r["method"] == "hinf_ekf_c1" for r in rows)
+    for nd in ("0", "1", "2"):
+        cell = _cells(campaign_bounds(root, EXAMPLE, decimals=nd), "hinf_ekf_c1")[2]
+        assert cell.startswith(pct(k / n, int(nd)) + " [")
+    assert _cells(campaign_bounds(root, EXAMPLE), "hinf_ekf_c1")[2].startswith(pct(k / n) + " [")
+    for bad in ("x", "-1", "4"):
+        with pytest.raises(ParameterError, match="decimals") as info:
+            campaign_bounds(root, EXAMPLE, decimals=bad)
+        assert "0, 1, 2 or 3" in str(info.value)
+
+
+def test_method_table_lists_each_status_most_frequent_first(tmp_path):
+    from uvms_opt.doc_tables.campaigns import campaign_methods
+
+    root = _repo(tmp_path, "")
+    path = root / EXAMPLE / "summary.json"
+    s = json.loads(path.read_text())
+    s["methods"]["hinf_ekf_c1"]["statuses"] = {"ok": 4, "degraded": 16}
+    path.write_text(json.dumps(s))
+    text = campaign_methods(root, EXAMPLE, "iae_pos")
+    assert _cells(text, "proposed_c1")[1:3] == ["20", "ok 20"]
+    assert _cells(text, "hinf_ekf_c1")[2] == "degraded 16, ok 4"
+
+
+def test_findings_table_turns_its_verdict_with_the_summarys_pair(tmp_path):
+    from uvms_opt.doc_tables.campaigns import campaign_findings
+
+    root = _repo(tmp_path, "")
+    shutil.copy(ROOT / "docs" / "data" / "comparison.json", root / "docs" / "data")
+    label = "IAE_pos, proposed_c1 below hinf_ekf_c1"
+    before = _cells(campaign_findings(root, f"line={EXAMPLE}"), label)
+    path = root / EXAMPLE / "summary.json"
+    s = json.loads(path.read_text())
+    d = s["pairs"]["proposed_c1 - hinf_ekf_c1"]["metrics"]["iae_pos"]
+    assert d["ci_high"] < 0.0 and before[-1] == "**holds**"
+    d["median"], d["ci_low"], d["ci_high"] = -d["median"], -d["ci_high"], -d["ci_low"]
+    path.write_text(json.dumps(s))
+    after = _cells(campaign_findings(root, f"line={EXAMPLE}"), label)
+    assert after[-1] == "**does not hold**" and after[4] == "+" + before[4][1:]
+    d["ci_low"] = -d["ci_high"]
+    path.write_text(json.dumps(s))
+    assert _cells(campaign_findings(root, f"line={EXAMPLE}"), label)[-1] == "**not significant**"

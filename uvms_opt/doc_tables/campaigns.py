@@ -133,19 +133,30 @@ def campaign_pairs(
     return table([f"{a} − {b} (paired)", "median", "95 % CI", "Wilcoxon p"], rows)
 
 
+def _statuses(s: dict[str, Any]) -> str:
+    """``ok 150, degraded 50``: the run statuses of one method, most frequent first."""
+    counts = sorted(s.get("statuses", {}).items(), key=lambda kv: (-kv[1], kv[0]))
+    return ", ".join(f"{k} {v}" for k, v in counts) or DASH
+
+
 def campaign_methods(root: Path, data: str, metrics: str, methods: str = "") -> str:
-    """Per method: runs, failures, and each metric's median [5 %, 95 %] over its finished runs."""
+    """Per method: runs, statuses, and each metric's median [5 %, 95 %] over its finished runs."""
     summary = _summary(root, data)
     keys = _list(metrics)
     rows = []
     for m in _methods(summary, methods):
         s = summary["methods"][m]
-        cells = [m, _failures(s)]
+        cells = [m, str(s["n"]), _statuses(s)]
         for k in keys:
             d = s["metrics"][k]
             cells.append(f"{metric(k, d['median'])} [{metric(k, d['p5'])}, {metric(k, d['p95'])}]")
         rows.append(cells)
-    header = ["method", "failures", *(f"{METRIC_LABELS[k]}: median [5 %, 95 %]" for k in keys)]
+    header = [
+        "method",
+        "runs",
+        "statuses",
+        *(f"{METRIC_LABELS[k]}: median [5 %, 95 %]" for k in keys),
+    ]
     return table(header, rows)
 
 
@@ -156,13 +167,20 @@ def _clopper_pearson(k: int, n: int) -> tuple[float, float]:
     return float(ci.low), float(ci.high)
 
 
-def campaign_bounds(root: Path, data: str, methods: str = "") -> str:
+def campaign_bounds(root: Path, data: str, methods: str = "", decimals: str = "0") -> str:
     """Per method: the fraction of runs whose peak demand stayed within the bounds.
 
     Both bounds (the summary's ``within_bounds``, with its Clopper–Pearson 95 %
     CI), the thrust bound alone and the torque bound alone (from the table;
     a run that did not reach its end is not within), and the peak demands.
+    ``decimals``: of the percentages (``1``: 199 of 200 is 99.5 %, not 100 %).
     """
+    try:
+        nd = int(decimals)
+    except ValueError:
+        nd = -1
+    if not 0 <= nd <= 3:
+        raise ParameterError("decimals", f"expected 0, 1, 2 or 3, got {decimals!r}")
     from ..campaign.table import FAILED
 
     summary = _summary(root, data)
@@ -183,9 +201,9 @@ def campaign_bounds(root: Path, data: str, methods: str = "") -> str:
             [
                 m,
                 str(n),
-                f"{pct(k / n)} [{pct(low)}, {pct(high)}]",
-                pct(thrust),
-                pct(torque),
+                f"{pct(k / n, nd)} [{pct(low, nd)}, {pct(high, nd)}]",
+                pct(thrust, nd),
+                pct(torque, nd),
                 f"{fixed(t['median'], 1)} ({fixed(t['p95'], 1)}, {fixed(t['worst'], 1)})",
                 f"{fixed(q['median'], 2)} ({fixed(q['p95'], 2)}, {fixed(q['worst'], 2)})",
             ]
