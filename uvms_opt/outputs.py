@@ -45,12 +45,24 @@ from .manifest import (
     walk,
 )
 
-__all__ = ["MANIFEST", "MANIFEST_FORMAT", "OutputFolder", "inside", "read_manifest", "verify"]
+__all__ = [
+    "MANIFEST",
+    "MANIFEST_FORMAT",
+    "PACKAGE_DIR",
+    "OutputFolder",
+    "check_placement",
+    "inside",
+    "read_manifest",
+    "verify",
+]
 
 STAGING_MARK = ".uvms-staging-"
 """Part of a staging folder's name: ``.<out name>.uvms-staging-<pid>-<token>``."""
 
 _MAX_NAME_BYTES = 255  # one path component, common file systems
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+"""The installed package's folder: no output goes inside it (:func:`check_placement`)."""
 
 
 # ----------------------------------------------------------------------------- names
@@ -64,6 +76,44 @@ def _resolve(path: Path, shown: str) -> Path:
         if exc.errno == errno.ELOOP:
             raise ConfigError("out", f"{shown!r} is a symbolic-link loop") from None
         raise ConfigError("out", f"{shown!r} cannot be resolved: {exc.strerror}") from None
+
+
+def check_placement(out: Path, real: Path, given: str) -> None:
+    """An output folder lies in no staging folder, no output set and not in the package.
+
+    ``out`` is the absolute path as given, ``real`` the same resolved (links
+    followed); ``given`` is shown in the message. Used by every command that
+    writes, the campaign's resumable folder included.
+
+    Raises
+    ------
+    ConfigError
+        Field ``out``: inside (or named like) a staging folder of another run,
+        inside an output set (an ancestor holds its ``manifest.json``: the
+        set's next run would replace it), or inside the installed package
+        :data:`PACKAGE_DIR` (its own files; a package upgrade removes it).
+    """
+    for part in (out, real):
+        staged = [p for p in (part, *part.parents) if _is_staging_name(p.name)]
+        if staged:
+            raise ConfigError(
+                "out",
+                f"{given!r} lies in {str(staged[-1])!r}, a staging folder of another "
+                "run (removed when that run ends): name a folder outside it",
+            )
+    for ancestor in real.parents:
+        if read_manifest(ancestor) is not None:
+            raise ConfigError(
+                "out",
+                f"{given!r} lies inside {str(ancestor)!r}, an output set of uvms-opt "
+                "(replaced whole by its next run): name a folder outside it",
+            )
+    if real.is_relative_to(PACKAGE_DIR):
+        raise ConfigError(
+            "out",
+            f"{given!r} lies inside the installed package {str(PACKAGE_DIR)!r} (its code "
+            "and data; a reinstall replaces it): name a folder outside it",
+        )
 
 
 def _is_staging_name(part: str) -> bool:
@@ -182,21 +232,7 @@ class OutputFolder:
                 f"{given!r} is the working folder or holds it; the run replaces --out "
                 "whole: name a folder inside it",
             )
-        for part in (out, real):
-            staged = [p for p in (part, *part.parents) if _is_staging_name(p.name)]
-            if staged:
-                raise ConfigError(
-                    "out",
-                    f"{given!r} lies in {str(staged[-1])!r}, a staging folder of another "
-                    "run (removed when that run ends): name a folder outside it",
-                )
-        for ancestor in real.parents:
-            if read_manifest(ancestor) is not None:
-                raise ConfigError(
-                    "out",
-                    f"{given!r} lies inside {str(ancestor)!r}, an output set of uvms-opt "
-                    "(replaced whole by its next run): name a folder outside it",
-                )
+        check_placement(out, real, given)
         base = real.parent
         while not base.exists():
             if base.parent == base:

@@ -28,18 +28,60 @@ from .stability import StabilityAnalysis, stability_analysis
 
 __all__ = [
     "DEFAULT_T_VALUES",
+    "MAX_POINTS",
+    "MAX_T_VALUES",
     "REPORT_KINDS",
     "BandwidthAnalysis",
     "Report",
     "StabilityAnalysis",
     "bandwidth_analysis",
     "build_report",
+    "check_sizes",
     "stability_analysis",
     "write_report",
 ]
 
 REPORT_KINDS = ("stability", "bandwidth", "all")
 """What ``uvms-opt report`` can build."""
+
+MAX_POINTS = 500
+"""Most linearization points along the path (25 times the default 20): each is a
+linearization and an eigen-analysis, so 1e8 of them ran for hours without a word."""
+
+MAX_T_VALUES = 32
+"""Most IDC time constants of a sweep (8 times the default 4): each costs two closed-loop runs."""
+
+
+def check_sizes(T_values: object, n_points: object) -> tuple[list[float], int]:
+    """``T_values`` and ``n_points`` checked before any work: the sweep and the points.
+
+    Raises
+    ------
+    ParameterError
+        Field ``T_values``: not 1..:data:`MAX_T_VALUES` finite numbers in [0.001, 100] s;
+        field ``points``: not an integer in [2, :data:`MAX_POINTS`].
+    """
+    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)):
+        raise ParameterError(
+            "points", f"expected an integer in [2, {MAX_POINTS}], got {n_points!r}"
+        )
+    if not 2 <= n_points <= MAX_POINTS:
+        raise ParameterError("points", f"must be an integer in [2, {MAX_POINTS}], got {n_points}")
+    if isinstance(T_values, (str, bytes)) or not isinstance(T_values, Sequence | np.ndarray):
+        raise ParameterError("T_values", f"expected a list of times [s], got {T_values!r}")
+    values = list(T_values)
+    if not 1 <= len(values) <= MAX_T_VALUES:
+        raise ParameterError(
+            "T_values", f"expected 1..{MAX_T_VALUES} time constants [s], got {len(values)}"
+        )
+    for v in values:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float, np.integer, np.floating))
+            or not (np.isfinite(v) and 1e-3 <= v <= 100.0)
+        ):
+            raise ParameterError("T_values", f"each T must lie in [0.001, 100] s, got {v!r}")
+    return [float(v) for v in values], int(n_points)
 
 
 @dataclass
@@ -75,6 +117,7 @@ def build_report(
     """Analyse ``scenario`` and build the report ``kind`` (one of :data:`REPORT_KINDS`)."""
     if kind not in REPORT_KINDS:
         raise ParameterError("kind", f"expected one of {list(REPORT_KINDS)}, got {kind!r}")
+    T_values, n_points = check_sizes(T_values, n_points)
     check_controller(controller)
     doc = Document(f"Stability and bandwidth report: {scenario.name} ({kind})")
     g = scenario.controller.gains

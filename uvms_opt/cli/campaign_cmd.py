@@ -9,7 +9,13 @@ from typing import Any
 
 from .common import HelpFormatter
 
-__all__ = ["add_parser", "check_campaign_folder", "run"]
+__all__ = ["MAX_RUNS", "add_parser", "check_campaign_folder", "run"]
+
+MAX_RUNS = 10_000
+"""Most draws of one campaign command. The draws are made up front, 2.1 ms and 3 KB each
+on this machine (``draws(2000, ...)``: 4.3 s, 3.0 KB a draw, loaded), so ``--runs 1e12``
+used to sit for hours before its first run; 10 000 is 50 times the documented 200-run
+campaigns, and about 3 h of runs per method at 1 s each on one core."""
 
 
 def add_parser(sub: Any) -> None:
@@ -38,7 +44,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--settings", default=None, metavar="FILE",
                    help="JSON or TOML: method label -> its own changes of the controller, "
                    "estimator, planner tables (docs/robustness.md)")  # fmt: skip
-    p.add_argument("--runs", type=int, required=True, help="number of draws N")
+    p.add_argument("--runs", type=int, required=True, help=f"number of draws N (1..{MAX_RUNS})")
     p.add_argument("--seed", type=int, default=0, help="the campaign's seed K")
     p.add_argument("--vary", action="append", default=[], metavar="NAME=DIST,...",
                    help="distributions replacing the defaults")  # fmt: skip
@@ -52,10 +58,18 @@ def add_parser(sub: Any) -> None:
 def check_campaign_folder(value: str) -> Path:
     """``--out``: missing (its parent writable), empty, or a campaign folder; else ConfigError."""
     from ..exceptions import ConfigError
+    from ..outputs import check_placement
 
     out = Path(value)
     if out.exists() and not out.is_dir():
         raise ConfigError("out", f"{out} is a file, not a folder")
+    absolute = Path(os.path.abspath(out))
+    try:
+        real = absolute.resolve()
+    except (OSError, RuntimeError):
+        raise ConfigError("out", f"{value!r} cannot be resolved (a symbolic-link loop?)") from None
+    # not in another run's set, a staging folder or the package
+    check_placement(absolute, real, value)
     if out.is_dir():
         names = [n for n in os.listdir(out) if not n.startswith(".")]
         if names and "campaign.json" not in names:
@@ -74,6 +88,10 @@ def check_campaign_folder(value: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run the campaign into ``--out``; 1 when a run failed or diverged."""
     out = check_campaign_folder(args.out)  # before anything is computed
+    if not 1 <= args.runs <= MAX_RUNS:
+        from ..exceptions import ParameterError
+
+        raise ParameterError("runs", f"expected an integer in [1, {MAX_RUNS}], got {args.runs}")
     from ..campaign import executor_for, parse_vary, run_campaign
     from ..campaign.settings import load_settings, method_of, validate_settings
     from ..exceptions import ParameterError
@@ -85,8 +103,6 @@ def run(args: argparse.Namespace) -> int:
     for m in methods:
         parse_method(method_of(m))
     settings = validate_settings(load_settings(args.settings), methods) if args.settings else {}
-    if args.runs < 1:
-        raise ParameterError("runs", f"expected an integer >= 1, got {args.runs}")
     if args.workers is not None and args.workers < 1:
         raise ParameterError("workers", f"expected an integer >= 1, got {args.workers}")
     scenario = load(args.scenario)

@@ -41,7 +41,7 @@ def add_parser(sub: Any) -> None:
         help="comma-separated IDC time constants of the sweep [s] (the scenario's T is added)",
     )
     p.add_argument(
-        "--points", type=int, default=20, help="linearization points along the path (>= 2)"
+        "--points", type=int, default=20, help="linearization points along the path (2..500)"
     )
     p.add_argument("--duration", type=float, help="shorten the runs to this many seconds")
     p.add_argument(
@@ -67,13 +67,11 @@ def run(args: argparse.Namespace) -> int:
     """Analyse, then write ``report.html``, ``report.md``, ``report.json`` and the PNGs."""
     files = ("report.html", "report.md", "report.json")
     out = output_folder(args.out, files, args.command_line)  # before anything is computed
-    from ..analysis.report import build_report, write_report
+    from ..analysis.report import build_report, check_sizes, write_report
     from ..sim import load
 
     # everything is validated (and computed) before anything is written
-    t_values = _t_values(args.T_values)
-    if args.points < 2:
-        raise ParameterError("points", f"must be >= 2, got {args.points}")
+    t_values, n_points = check_sizes(_t_values(args.T_values), args.points)
     if args.controller not in ("proposed", "idc"):
         raise ParameterError(
             "controller", f"expected one of ['proposed', 'idc'], got {args.controller!r}"
@@ -85,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         changes["duration"] = args.duration
     scenario = load(args.scenario, changes)
     print(f"analysing {scenario.name} ({args.kind}) ...", flush=True)
-    report = build_report(args.kind, scenario, t_values, args.points, args.controller)
+    report = build_report(args.kind, scenario, t_values, n_points, args.controller)
     out.expect(report.figures)  # the figures' names, proven inside before anything is written
     with out:  # staged, then put in place as one set
         paths = write_report(report, out.root)

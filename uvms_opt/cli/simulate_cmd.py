@@ -84,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
                 f"simulate(load(record), {kind}=<the object>), or choose a --{kind} of "
                 f"{list(registry)}",
             )  # fmt: skip
-        parts[kind] = registry.check(given[kind] or saved.get(kind, defaults[kind]))
+        chosen = given[kind] if given[kind] is not None else saved.get(kind, defaults[kind])
+        parts[kind] = registry.check(chosen)  # an empty --planner '' is refused, not c1
     name = method_name(parts["controller"], parts["planner"], parts["allocator"])
     out.expect(run_files(scenario, name))  # every output name checked before the work
     method = build_method(

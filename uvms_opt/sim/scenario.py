@@ -46,7 +46,7 @@ from ..allocation.faults import Fault
 from ..control.config import CONTROLLERS, ControllerConfig
 from ..estimation.config import EkfConfig
 from ..estimation.noise import MeasurementNoise
-from ..exceptions import ConfigError, ParameterError
+from ..exceptions import ArgumentTypeError, ConfigError, ParameterError
 from ..io import check_depth, read_json
 from ..model.parameter_schema import check_payload
 from ..model.parameters import UVMSParameters
@@ -411,6 +411,11 @@ def load(
     digest). A saved run on a parameter file re-reads the file, and refuses
     it if it changed since (its sha256).
     """
+    if changes is not None and not isinstance(changes, Mapping):
+        raise ArgumentTypeError(
+            "changes", f"expected a table of scenario changes (a mapping, e.g. "
+            f"{{'plant': {{'current': 'none'}}}}) or None, got {type(changes).__name__}",
+        )  # fmt: skip
     path = Path(str(name_or_path))
     if path.suffix == ".json" and path.is_file():
         try:
