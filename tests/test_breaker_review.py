@@ -157,3 +157,26 @@ def test_load_refuses_changes_that_are_not_a_table(changes):
 
 def test_load_still_takes_no_changes():
     assert load("line", None).name == load("line", {}).name == "line"
+
+
+@pytest.mark.parametrize(
+    ("text", "inner"),
+    [
+        ('name = "x"\n', "name: unknown key"),  # e.g. the scenario itself named as its model
+        ("[vehicle]\nmass = 1.0\n", "environment: missing field"),
+        (b"\xff\xfe\x00x", "not UTF-8"),
+    ],
+    ids=["unknown-key", "missing-table", "utf-16"],
+)
+def test_a_bad_model_file_of_a_scenario_is_named_in_its_error(tmp_path, text, inner):
+    # before: `environment: missing field ...`, as if the scenario lacked [environment]
+    params = tmp_path / "my_uvms.toml"
+    if isinstance(text, bytes):
+        params.write_bytes(text)
+    else:
+        params.write_text(text)
+    with pytest.raises(ParameterError) as info:
+        load("line", {"model": str(params)})
+    msg = str(info.value)
+    assert info.value.field == "model" and str(params) in msg and inner in msg, msg
+    assert "\n" not in msg

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ParameterError
+from ..exceptions import ConfigError, ParameterError
 from ..model.parameters import UVMSParameters, load_parameters, parameters_digest
 from ..model.uvms import UVMSModel
 
@@ -85,7 +85,7 @@ def resolve_parameters(
             raise ParameterError("model", "expected the path of a parameter file, got ''")
         if not Path(entry).is_file():
             raise ParameterError("model", f"{entry!r} is not a file")
-        params = load_parameters(entry)
+        params = _read_parameters(entry)
         return params, model_record(params, entry)
     if recorded is None:
         raise ParameterError(
@@ -114,8 +114,27 @@ def resolve_parameters(
             f"recorded {str(recorded['sha256'])[:12]}…): restore it, or pass its "
             "parameters: load(record, parameters=p)",
         )  # fmt: skip
-    params = load_parameters(path)
+    params = _read_parameters(path)
     return params, model_record(params, path)
+
+
+def _read_parameters(path: str | Path) -> UVMSParameters:
+    """The parameter file a scenario's ``model`` names; its errors say which file.
+
+    Raises
+    ------
+    ParameterError
+        Field ``model``, one line: ``model: <path>: <field>: <what is wrong>`` (a
+        :class:`ConfigError` for a file that cannot be read as TOML). Before, the
+        parameter field alone (``environment: missing field``) read like the
+        scenario's own.
+    """
+    try:
+        return load_parameters(path)
+    except ParameterError as exc:
+        cls = ConfigError if isinstance(exc, ConfigError) else ParameterError
+        inner = f"{exc.field}: {exc.message}" if exc.field != str(path) else exc.message
+        raise cls("model", f"{path}: {inner}") from None
 
 
 def recorded_joints(scenario: Mapping[str, Any]) -> int:
