@@ -1,4 +1,9 @@
-"""The tracking errors (16)–(19): joint-space e, ė and end-effector e_E (docs/model.md §9)."""
+"""The tracking errors (16)–(19): joint-space e, ė and end-effector e_E (docs/model.md §9).
+
+:func:`tracking_errors` gives the errors alone; :func:`tracking_terms` also
+M*(ξ̂) and n*(ξ̂, ζ̂), everything of the nominal model a law needs at the
+estimate, from one compiled call (:mod:`.law`).
+"""
 
 from __future__ import annotations
 
@@ -6,11 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..exceptions import DimensionError
 from ..model.rotations import attitude_error, rzyx
 from ..model.uvms import UVMSModel
 from .base import Reference
+from .law import _errors_and_model
 
-__all__ = ["TrackingErrors", "tracking_errors"]
+__all__ = ["TrackingErrors", "tracking_errors", "tracking_terms"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,3 +61,34 @@ def tracking_errors(
     e_E[:3] = pos_e - reference.ee_position
     e_E[3:] = attitude_error(rot_e, reference.ee_rotation)
     return TrackingErrors(e, zeta - reference.zeta, e_E, jac)
+
+
+def tracking_terms(
+    model: UVMSModel, xi: np.ndarray, zeta: np.ndarray, reference: Reference
+) -> tuple[TrackingErrors, np.ndarray, np.ndarray]:
+    """:func:`tracking_errors`, M*(ξ) (6+n, 6+n) and n*(ξ, ζ) (6+n,) in still water.
+
+    The same numbers as ``tracking_errors(model, xi, zeta, reference)``,
+    ``model.mass_matrix(xi)`` and ``model.bias_forces(xi, zeta)``.
+
+    Raises
+    ------
+    DimensionError
+        ``xi`` or ``zeta`` not of shape (6+n,).
+    """
+    m = model.n_dof
+    xi = np.ascontiguousarray(xi, dtype=float)
+    zeta = np.ascontiguousarray(zeta, dtype=float)
+    for name, v in (("xi", xi), ("zeta", zeta)):
+        if v.shape != (m,):
+            raise DimensionError(name, (m,), v.shape)
+    a = model._a
+    e, e_dot, e_E, jac, mass, bias = _errors_and_model(
+        xi, zeta, np.ascontiguousarray(reference.xi, dtype=float),
+        np.ascontiguousarray(reference.zeta, dtype=float),
+        np.ascontiguousarray(reference.ee_position, dtype=float),
+        np.ascontiguousarray(reference.ee_rotation, dtype=float),
+        a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total, a.restoring,
+        a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
+    )  # fmt: skip
+    return TrackingErrors(e, e_dot, e_E, jac), mass, bias

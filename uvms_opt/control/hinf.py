@@ -22,6 +22,7 @@ with :math:`\tilde R = (R^{-1} − γ^{-2} I)^{-1}`, which exists for
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +32,8 @@ from ..estimation.base import StateEstimate
 from ..exceptions import DimensionError, ParameterError
 from ..model.uvms import UVMSModel
 from .base import Controller, ControlOutput, Reference
-from .errors import tracking_errors
+from .errors import tracking_terms
+from .law import _float_vectors, _hinf_law, _pose_arrays
 
 __all__ = ["HInfinityController", "HInfinityDesign", "hinf_riccati", "riccati_residual"]
 
@@ -87,6 +89,35 @@ def hinf_riccati(
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ParameterError("hinf", f"no stabilizing Riccati solution: {exc}") from exc
     return 0.5 * (X + X.T)
+
+
+_RICCATI: dict[bytes, np.ndarray] = {}
+_RICCATI_SIZE = 32
+_RICCATI_LOCK = threading.Lock()
+
+
+def _kept_riccati(
+    K_p: np.ndarray, K_v: np.ndarray, Q: np.ndarray, R: np.ndarray, gamma: float
+) -> np.ndarray:
+    """:func:`hinf_riccati`, solved once per set of inputs in a process (a copy of it).
+
+    Every run of a campaign builds the baseline with the same gains and
+    weights; the solution (tens of ms) is the same numbers each time.
+    """
+    key = b"|".join(
+        np.ascontiguousarray(a, dtype=float).tobytes() + str(np.shape(a)).encode()
+        for a in (K_p, K_v, Q, R, np.float64(gamma))
+    )
+    with _RICCATI_LOCK:
+        X = _RICCATI.get(key)
+    if X is None:
+        X = hinf_riccati(K_p, K_v, Q, R, gamma)
+        with _RICCATI_LOCK:
+            if len(_RICCATI) >= _RICCATI_SIZE:
+                _RICCATI.pop(next(iter(_RICCATI)))
+            _RICCATI[key] = X.copy()
+        return X
+    return X.copy()
 
 
 def riccati_residual(
@@ -178,7 +209,7 @@ class HInfinityController(Controller):
         self.K_p, self.K_v = K_p, K_v
         self.design = design
         self.dt = float(dt)
-        self.X = hinf_riccati(K_p, K_v, Q, R, design.gamma)
+        self.X = _kept_riccati(K_p, K_v, Q, R, design.gamma)
         _, B_h = _hinf_matrices(K_p, K_v)
         self.K_h = np.linalg.solve(R, B_h.T @ self.X)
 
@@ -194,12 +225,21 @@ class HInfinityController(Controller):
                 "the H-infinity controller needs an EKF augmented with the lumped disturbance",
             )
         xi, zeta = estimate.xi, estimate.zeta
-        err = tracking_errors(self.model, xi, zeta, reference)
-        M = self.model.mass_matrix(xi)
-        n = self.model.bias_forces(xi, zeta)
+        tau_c = estimate.disturbance
+        if _float_vectors(self.K_p.shape, xi, zeta, reference.xi, reference.zeta,
+                          reference.zeta_dot, tau_c) and _pose_arrays(reference):  # fmt: skip
+            a = self.model._a  # law (42) in one kernel: the same numbers as below
+            u, e, e_dot, e_E = _hinf_law(
+                xi, zeta, reference.xi, reference.zeta, reference.zeta_dot,
+                reference.ee_position, reference.ee_rotation, tau_c, self.K_p, self.K_v,
+                self.K_h, a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total,
+                a.restoring, a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
+            )  # fmt: skip
+            return ControlOutput(u_c=u, u=u, delta_hat=tau_c.copy(), u_fuzzy=np.zeros_like(u),
+                                 e=e, e_dot=e_dot, e_E=e_E)  # fmt: skip
+        err, M, n = tracking_terms(self.model, xi, zeta, reference)
         x_tilde = np.concatenate([err.e, err.e_dot])
         v = reference.zeta_dot - self.K_v * err.e_dot - self.K_p * err.e - self.K_h @ x_tilde
-        tau_c = estimate.disturbance
         u = M @ v + n - tau_c
         return ControlOutput(
             u_c=u, u=u, delta_hat=tau_c.copy(), u_fuzzy=np.zeros_like(u),

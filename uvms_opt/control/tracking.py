@@ -65,9 +65,10 @@ from ..exceptions import DimensionError, ParameterError
 from ..model.uvms import UVMSModel
 from ..validation import gain_vector
 from .base import Controller, ControlOutput, Reference
-from .errors import TrackingErrors, tracking_errors
+from .errors import TrackingErrors, tracking_terms
 from .fuzzy import FuzzyCompensator
 from .idc import InertialDelayControl
+from .law import _float_vectors, _operational_force, _pose_arrays, _proposed_law
 
 __all__ = ["EE_LAWS", "TrackingController", "TrackingGains"]
 
@@ -168,13 +169,6 @@ class TrackingGains:
 
 
 @njit(cache=True)
-def _operational_force(M: np.ndarray, J: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Λ_E f = (J M^{-1} Jᵀ)^{-1} f (6,), for M (6+n, 6+n) and J (6, 6+n)."""
-    lam_inv = J @ np.linalg.solve(M, np.ascontiguousarray(J.T))  # (6, 6)
-    return np.linalg.solve(lam_inv, f)
-
-
-@njit(cache=True)
 def _priority_force(
     M: np.ndarray,
     c: np.ndarray,
@@ -250,6 +244,9 @@ class TrackingController(Controller):
         self._act = np.flatnonzero(actuated)
         self._un = np.flatnonzero(~actuated)
         self._kd_E = 2.0 * np.sqrt(gains.k_E[:3])  # critically damped end-effector position
+        self._zero_matrix = np.zeros((model.n_dof, model.n_dof))  # the kernel's unused inputs
+        self._no_fuzzy = (np.zeros((2, model.n_dof)), np.zeros((0, 2), dtype=np.int64),
+                          np.zeros(model.n_dof))  # fmt: skip
 
     def reset(self) -> None:  # noqa: D102
         if self.idc is not None:
@@ -294,11 +291,12 @@ class TrackingController(Controller):
     def compute(  # noqa: D102
         self, t: float, estimate: StateEstimate, reference: Reference, tau_prev: np.ndarray
     ) -> ControlOutput:
+        out = self._compiled(estimate, reference, tau_prev)
+        if out is not None:
+            return out
         xi, zeta = estimate.xi, estimate.zeta
-        err = tracking_errors(self.model, xi, zeta, reference)
+        err, M, n = tracking_terms(self.model, xi, zeta, reference)
         g = self.gains
-        M = self.model.mass_matrix(xi)
-        n = self.model.bias_forces(xi, zeta)
         delta_hat = self._zero
         if self.idc is not None:
             delta_hat = self.idc.update(M, zeta, n, np.asarray(tau_prev, dtype=float))
@@ -316,3 +314,54 @@ class TrackingController(Controller):
             u_c=u - u_fuzzy, u=u, delta_hat=delta_hat, u_fuzzy=u_fuzzy,
             e=err.e, e_dot=err.e_dot, e_E=err.e_E,
         )  # fmt: skip
+
+    def _compiled(
+        self, estimate: StateEstimate, reference: Reference, tau_prev: np.ndarray
+    ) -> ControlOutput | None:
+        """:meth:`compute` in one kernel (:mod:`.law`), or None where it does not apply.
+
+        It applies to the end-effector term (``ee_law = "term"``) with the exact
+        fuzzy system (or none), on float vectors of the right shapes; the same
+        numbers as the Python step, whose checks and errors the rest goes through.
+        """
+        g, idc, fuzzy = self.gains, self.idc, self.fuzzy
+        if g.ee_law != "term" or (fuzzy is not None and fuzzy.discretization is not None):
+            return None
+        if not _float_vectors(self._zero.shape, estimate.xi, estimate.zeta, reference.xi,
+                              reference.zeta, reference.zeta_dot, tau_prev):  # fmt: skip
+            return None
+        if not _pose_arrays(reference):
+            return None
+        a = self.model._a
+        zero = self._zero
+        if idc is not None:
+            prev = idc._prev
+            beta, dt, d_prev = idc.beta, idc.dt, idc.delta_hat
+            M0, zeta0, n0 = prev if prev is not None else (self._zero_matrix, zero, zero)
+        else:
+            prev, beta, dt, d_prev = None, zero, 1.0, zero
+            M0, zeta0, n0 = self._zero_matrix, zero, zero
+        if fuzzy is not None:
+            f_params, f_pairs, f_eps = fuzzy._params, fuzzy._pairs, fuzzy._epsilon
+        else:
+            f_params, f_pairs, f_eps = self._no_fuzzy
+        ok, u_c, u, d, u_fuzzy, e, e_dot, e_E, M, n = _proposed_law(
+            estimate.xi, estimate.zeta, reference.xi, reference.zeta, reference.zeta_dot,
+            reference.ee_position, reference.ee_rotation, tau_prev, g.k1, g.k2, g.k_E,
+            g.ee_scaling == "operational", idc is not None, beta, dt, d_prev,
+            prev is not None, M0, zeta0, n0, fuzzy is not None, f_params, f_pairs, f_eps,
+            a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total, a.restoring,
+            a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
+        )  # fmt: skip
+        if not ok:
+            return None  # NaN in e with the fuzzy term: the Python step raises it
+        if idc is not None:
+            idc.delta_hat = d
+            idc._prev = (M, estimate.zeta.copy(), n)
+            d = d.copy()
+        else:
+            d = zero
+        if fuzzy is None:
+            u_fuzzy = zero
+        return ControlOutput(u_c=u_c, u=u, delta_hat=d, u_fuzzy=u_fuzzy, e=e, e_dot=e_dot,
+                             e_E=e_E)  # fmt: skip

@@ -25,7 +25,14 @@ import numpy.typing as npt
 from ..exceptions import ParameterError
 from ..model.uvms import UVMSModel
 from .base import Estimator, StateEstimate
-from .ekf_kernels import _correct, _derivative, _derivative_and_jacobian, _predict, _wrap_to_pi
+from .ekf_kernels import (
+    _correct,
+    _derivative,
+    _derivative_and_jacobian,
+    _predict,
+    _step,
+    _wrap_to_pi,
+)
 from .ekf_noise import (
     DISTURBANCE_TIME,
     MODEL_ERROR,
@@ -195,6 +202,8 @@ class ExtendedKalmanFilter(Estimator):
         )  # fmt: skip
         self._x = np.zeros(n_x)
         self._P = self.P0.copy()
+        self._shape = (m,)
+        self._no_z = np.zeros(m)  # the z of a step without a measurement (not read)
         self._corrected = True
         self._set_state(xi_init, zeta_init)
 
@@ -218,6 +227,42 @@ class ExtendedKalmanFilter(Estimator):
             self.disturbance_channels, *self._kernel_args,
         )  # fmt: skip
         self._corrected = False
+
+    def step(self, z: np.ndarray | None, tau: np.ndarray) -> StateEstimate:
+        """:meth:`predict` with τ (6+n,), then :meth:`correct` with z (or None), in one kernel.
+
+        The same numbers as the two calls; float vectors of the right shape go
+        straight to the compiled step, anything else through the checks of
+        :meth:`predict` and :meth:`correct` (which raise on bad input).
+        """
+        shape = self._shape
+        if (
+            type(tau) is np.ndarray
+            and tau.dtype == np.float64
+            and tau.shape == shape
+            and tau.flags.c_contiguous
+            and (
+                z is None
+                or (
+                    type(z) is np.ndarray
+                    and z.dtype == np.float64
+                    and z.shape == shape
+                    and z.flags.c_contiguous
+                )
+            )
+        ):
+            measured = z is not None
+            z_in = self._no_z if z is None else z
+            ok, x, cov = _step(
+                self._x, self._P, tau, z_in, measured, self.Q,
+                self.R, self.dt, self.prediction is Prediction.RK4, self.disturbance_channels,
+                *self._kernel_args,
+            )  # fmt: skip
+            if ok:
+                self._x, self._P, self._corrected = x, cov, measured
+                return self.estimate
+        self.predict(tau)
+        return self.correct(z)
 
     def correct(self, z: np.ndarray | None) -> StateEstimate:
         """Fuse z = ξ + noise (6+n,) [m, rad]; None (dropout) keeps the prediction.

@@ -14,8 +14,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ..model.dynamics import forward_dynamics, inverse_dynamics, mass_matrix
-from ..model.kinematics import state_transform_inverse
+from ..model.dynamics import (
+    _composite_inertia,
+    _newton_euler,
+    _newton_euler_into,
+    dynamics_workspace,
+    forward_dynamics_into,
+)
+from ..model.kinematics import relative_poses, relative_poses_into, state_transform_inverse
 
 __all__: list[str] = []
 
@@ -67,6 +73,32 @@ def _derivative(
     strips: int,
 ) -> np.ndarray:
     """f(X, τ) (N,): ξ̇ = J_ξ^{-1} ζ, ζ̇ by the forward dynamics, ḋ = 0."""
+    return _derivative_ws(
+        x, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total, restoring,
+        D_quadratic, D_lift, link_hydro, rho, strips, dynamics_workspace(tau.shape[0]),
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _derivative_ws(
+    x: np.ndarray,
+    tau: np.ndarray,
+    channels: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    I_total: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+    ws: tuple[np.ndarray, ...],
+) -> np.ndarray:
+    """:func:`_derivative` on the forward dynamics' scratch ``ws`` (:func:`dynamics_workspace`)."""
     m = tau.shape[0]
     xi = x[:m].copy()
     zeta = x[m : 2 * m].copy()
@@ -76,9 +108,9 @@ def _derivative(
     still = np.zeros(3)
     out = np.zeros(x.shape[0])
     out[:m] = state_transform_inverse(xi) @ zeta
-    out[m : 2 * m] = forward_dynamics(
+    forward_dynamics_into(
         xi, zeta, force, still, still, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+        restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, out[m : 2 * m],
     )  # fmt: skip
     return out
 
@@ -132,11 +164,15 @@ def _derivative_and_jacobian(
         force[channels[i]] += x[2 * m + i]
     still = np.zeros(3)
 
-    bias = inverse_dynamics(
-        xi, zeta, np.zeros(m), still, still, mount_rotation, mount_position, dh, I_rb, I_a,
-        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    # the links' relative poses depend on q alone: computed once here, reused for M, the
+    # bias and every column but the joints' (inverse_dynamics and mass_matrix each
+    # compute them so, from the same q)
+    rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
+    bias = _newton_euler(
+        xi, zeta, np.zeros(m), still, still, rel_r, rel_p, I_rb, I_a, restoring,
+        D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
-    low = np.linalg.cholesky(mass_matrix(xi, mount_rotation, mount_position, dh, I_total))
+    low = np.linalg.cholesky(_composite_inertia(rel_r, rel_p, I_total))
     rhs = np.empty((m, 1))
     rhs[:, 0] = force - bias
     zeta_dot = _cholesky_solve(low, rhs)[:, 0]
@@ -159,11 +195,20 @@ def _derivative_and_jacobian(
 
     # ζ̇ rows: −M^{-1} ∂ID/∂[ξ; ζ] at fixed ζ̇ (forward differences), M^{-1} on d.
     rhs = np.zeros((m, n_x))  # columns ξ, ζ, then d
+    # the columns' scratch: the perturbed state, τ, the Newton–Euler pass, the joints' poses
+    xp = np.empty(m)
+    zp = np.empty(m)
+    perturbed = np.empty(m)
+    wrench = np.empty((rel_r.shape[0], 6))
+    work = np.empty((5, 6))
+    rot = np.empty((3, 3))
+    q_r = np.empty_like(rel_r)
+    q_p = np.empty_like(rel_p)
     for j in range(3, 2 * m):
         if j == 5:  # ψ: in still water ID does not depend on it (nor on η1, j < 3)
             continue
-        xp = xi.copy()
-        zp = zeta.copy()
+        xp[:] = xi
+        zp[:] = zeta
         if j < m:
             h = _FD_STEP * max(1.0, abs(xi[j]))
             xp[j] = xi[j] + h
@@ -172,10 +217,17 @@ def _derivative_and_jacobian(
             h = _FD_STEP * max(1.0, abs(zeta[j - m]))
             zp[j - m] = zeta[j - m] + h
             h = zp[j - m] - zeta[j - m]
-        perturbed = inverse_dynamics(
-            xp, zp, zeta_dot, still, still, mount_rotation, mount_position, dh, I_rb, I_a,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
-        )  # fmt: skip
+        if 6 <= j < m:  # a joint angle: the relative poses change (inverse_dynamics)
+            relative_poses_into(xp[6:], mount_rotation, mount_position, dh, q_r, q_p)
+            _newton_euler_into(
+                xp, zp, zeta_dot, still, still, q_r, q_p, I_rb, I_a, restoring, D_quadratic,
+                D_lift, link_hydro, rho, strips, perturbed, wrench, work, rot,
+            )  # fmt: skip
+        else:
+            _newton_euler_into(
+                xp, zp, zeta_dot, still, still, rel_r, rel_p, I_rb, I_a, restoring,
+                D_quadratic, D_lift, link_hydro, rho, strips, perturbed, wrench, work, rot,
+            )  # fmt: skip
         for i in range(m):
             rhs[i, j] = -(perturbed[i] - force[i]) / h
     for i in range(channels.shape[0]):
@@ -213,17 +265,18 @@ def _predict(
     )  # fmt: skip
     if rk4:
         h = 0.5 * dt
-        k2 = _derivative(
+        ws = dynamics_workspace(tau.shape[0])
+        k2 = _derivative_ws(
             x + h * f, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
         )  # fmt: skip
-        k3 = _derivative(
+        k3 = _derivative_ws(
             x + h * k2, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
         )  # fmt: skip
-        k4 = _derivative(
+        k4 = _derivative_ws(
             x + dt * k3, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a,
-            I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+            I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
         )  # fmt: skip
         x_new = x + dt / 6.0 * (f + 2.0 * k2 + 2.0 * k3 + k4)
     else:
@@ -256,3 +309,54 @@ def _correct(
     a[:, :m] -= gain
     p_new = a @ cov @ a.T + gain @ r_noise @ gain.T
     return x_new, 0.5 * (p_new + p_new.T)
+
+
+@njit(cache=True)
+def _all_finite(v: np.ndarray) -> bool:
+    """True if every entry of the vector v is finite."""
+    for i in range(v.shape[0]):
+        if not math.isfinite(v[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _step(
+    x: np.ndarray,
+    cov: np.ndarray,
+    tau: np.ndarray,
+    z: np.ndarray,
+    measured: bool,
+    q_noise: np.ndarray,
+    r_noise: np.ndarray,
+    dt: float,
+    rk4: bool,
+    channels: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    I_total: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> tuple[bool, np.ndarray, np.ndarray]:
+    """One period in one call: :func:`_predict` with τ, then :func:`_correct` with z if measured.
+
+    Returns (False, x, cov) untouched when τ (or a measured z) is not finite, so
+    that the caller reports it; else (True, X̂, P), the same numbers as the two
+    kernels called one after the other.
+    """
+    if not (_all_finite(tau) and (not measured or _all_finite(z))):
+        return False, x, cov
+    x_new, p_new = _predict(
+        x, cov, tau, q_noise, dt, rk4, channels, mount_rotation, mount_position, dh, I_rb,
+        I_a, I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+    if measured:
+        x_new, p_new = _correct(x_new, p_new, z, r_noise)
+    return True, x_new, p_new

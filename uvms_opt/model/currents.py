@@ -55,6 +55,20 @@ class CurrentModel(ABC):
     def acceleration(self, t: float) -> np.ndarray:
         """Its time derivative, shape (3,) [m/s²]."""
 
+    def samples(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`velocity` and :meth:`acceleration` at each of ``times`` (N,), each (N, 3).
+
+        Row k equals ``velocity(times[k])`` (``acceleration``) bit for bit; the
+        models here evaluate all rows at once.
+        """
+        t = np.asarray(times, dtype=float)
+        v = np.empty((t.shape[0], 3))
+        a = np.empty((t.shape[0], 3))
+        for k in range(t.shape[0]):
+            v[k] = self.velocity(float(t[k]))
+            a[k] = self.acceleration(float(t[k]))
+        return v, a
+
     def coefficients(self) -> np.ndarray | None:
         """The current as ``v_c,i(t) = mean_i + amplitude_i cos(omega_i t + phase_i)``, if so.
 
@@ -79,6 +93,10 @@ class NoCurrent(CurrentModel):
 
     def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
         return np.zeros(3)
+
+    def samples(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
+        n = np.asarray(times).shape[0]
+        return np.zeros((n, 3)), np.zeros((n, 3))
 
     def coefficients(self) -> np.ndarray:  # noqa: D102
         return np.zeros((3, 3))
@@ -122,7 +140,7 @@ class SinusoidalCurrent(CurrentModel):
         self.omega = _vec3(omega, "omega")
         self.phase = None if phase is None else _vec3(phase, "phase")
 
-    def _angle(self, t: float) -> np.ndarray:
+    def _angle(self, t: float | np.ndarray) -> np.ndarray:
         wt = self.omega * t
         return wt if self.phase is None else wt + self.phase
 
@@ -131,6 +149,14 @@ class SinusoidalCurrent(CurrentModel):
 
     def acceleration(self, t: float) -> np.ndarray:  # noqa: D102
         return -self.amplitude * self.omega * np.sin(self._angle(t))
+
+    def samples(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
+        # the same operations as velocity() and acceleration(), one row per time
+        angle = self._angle(np.asarray(times, dtype=float)[:, None])
+        return (
+            self.mean + self.amplitude * np.cos(angle),
+            -self.amplitude * self.omega * np.sin(angle),
+        )
 
     def coefficients(self) -> np.ndarray:  # noqa: D102
         rows = [self.mean, self.amplitude, self.omega]

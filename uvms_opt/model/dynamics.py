@@ -27,8 +27,8 @@ import numpy as np
 from numba import njit
 
 from .hydrodynamics import link_drag_into, vehicle_damping_into
-from .kinematics import relative_poses
-from .rotations import rzyx
+from .kinematics import relative_poses, relative_poses_into
+from .rotations import rzyx_into
 from .spatial import (
     add_congruence6,
     add_wrench_to_parent,
@@ -38,7 +38,18 @@ from .spatial import (
     mtv6_into,
 )
 
-__all__ = ["forward_dynamics", "inverse_dynamics", "mass_matrix"]
+__all__ = [
+    "Workspace",
+    "dynamics_workspace",
+    "forward_dynamics",
+    "forward_dynamics_into",
+    "inverse_dynamics",
+    "mass_matrix",
+]
+
+
+Workspace = tuple[np.ndarray, ...]
+"""The scratch arrays of :func:`forward_dynamics_into` (:func:`dynamics_workspace`)."""
 
 
 @njit(cache=True)
@@ -68,12 +79,47 @@ def _newton_euler(
     (n + 1, 6), a (5, 6) scratch block and R_B^I.
     """
     n = xi.shape[0] - 6
-    nb = n + 1
     tau = np.empty(6 + n)
-    wrench = np.empty((nb, 6))  # F_b in body-b coordinates
+    wrench = np.empty((n + 1, 6))  # F_b in body-b coordinates
     work = np.empty((5, 6))
+    rot = np.empty((3, 3))
+    _newton_euler_into(
+        xi, zeta, zeta_dot, v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
+        D_lift, link_hydro, rho, strips, tau, wrench, work, rot,
+    )  # fmt: skip
+    return tau
+
+
+@njit(cache=True)
+def _newton_euler_into(
+    xi: np.ndarray,
+    zeta: np.ndarray,
+    zeta_dot: np.ndarray,
+    v_c: np.ndarray,
+    v_c_dot: np.ndarray,
+    rel_r: np.ndarray,
+    rel_p: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+    tau: np.ndarray,
+    wrench: np.ndarray,
+    work: np.ndarray,
+    rot: np.ndarray,
+) -> None:
+    """:func:`_newton_euler` into τ (6+n,).
+
+    Scratch: ``wrench`` (n + 1, 6), ``work`` (5, 6), ``rot`` (3, 3); no allocation.
+    """
+    n = xi.shape[0] - 6
+    nb = n + 1
     twist, accel, twist_r, accel_r, f_h = work[0], work[1], work[2], work[3], work[4]
-    rot = rzyx(xi[3], xi[4], xi[5])  # R_b^I of the current body b
+    rzyx_into(xi[3], xi[4], xi[5], rot)  # R_b^I of the current body b
     for i in range(6):
         twist[i] = zeta[i]
         accel[i] = zeta_dot[i]
@@ -144,7 +190,6 @@ def _newton_euler(
         add_wrench_to_parent(rel_r[k - 1], rel_p[k - 1], wrench[k], wrench[k - 1])
     for i in range(6):
         tau[i] = wrench[0, i]
-    return tau
 
 
 @njit(cache=True)
@@ -188,13 +233,30 @@ def _composite_inertia(rel_r: np.ndarray, rel_p: np.ndarray, I_total: np.ndarray
     nb = rel_r.shape[0]  # n + 1 rows: bodies 1..n, then {E}
     n = nb - 1
     x = np.empty((nb, 6, 6))  # x[k]: motion transform from body k − 1 to body k
+    composite = np.empty_like(I_total)
+    m = np.empty((6 + n, 6 + n))
+    _composite_inertia_into(rel_r, rel_p, I_total, x, composite, m)
+    return m
+
+
+@njit(cache=True)
+def _composite_inertia_into(
+    rel_r: np.ndarray,
+    rel_p: np.ndarray,
+    I_total: np.ndarray,
+    x: np.ndarray,
+    composite: np.ndarray,
+    m: np.ndarray,
+) -> None:
+    """:func:`_composite_inertia` into m (6+n, 6+n); scratch x, composite (n + 1, 6, 6)."""
+    nb = rel_r.shape[0]
     work = x[0]
-    composite = I_total.copy()
+    composite[:] = I_total
     for k in range(1, nb):
         motion_transform_into(rel_r[k - 1], rel_p[k - 1], x[k])
     for k in range(nb - 1, 0, -1):
         add_congruence6(x[k], composite[k], work, composite[k - 1])
-    m = np.zeros((6 + n, 6 + n))
+    m[:] = 0.0
     m[:6, :6] = composite[0]
     for k in range(1, nb):
         # F = composite inertia times joint k's axis S = e_6, carried down to {B}
@@ -212,7 +274,6 @@ def _composite_inertia(rel_r: np.ndarray, rel_p: np.ndarray, I_total: np.ndarray
         mtv6_into(x[1], f, g)
         m[5 + k, :6] = g
         m[:6, 5 + k] = g
-    return m
 
 
 @njit(cache=True)
@@ -298,15 +359,65 @@ def forward_dynamics(
     Arguments as in :func:`inverse_dynamics`, plus ``I_total = I_rb + I_a``
     (packed once per model, not summed per call).
     """
-    rel_r, rel_p = relative_poses(xi[6:], mount_rotation, mount_position, dh)
-    rhs = _newton_euler(
-        xi, zeta, np.zeros(zeta.shape[0]), v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring,
-        D_quadratic, D_lift, link_hydro, rho, strips,
+    out = np.empty(zeta.shape[0])
+    forward_dynamics_into(
+        xi, zeta, tau, v_c, v_c_dot, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
+        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+        dynamics_workspace(zeta.shape[0]), out,
     )  # fmt: skip
-    for i in range(rhs.shape[0]):  # τ − n, in place of the bias n
-        rhs[i] = tau[i] - rhs[i]
-    if _cholesky_solve(_composite_inertia(rel_r, rel_p, I_total), rhs):
-        return rhs
+    return out
+
+
+@njit(cache=True)
+def dynamics_workspace(n_dof: int) -> Workspace:
+    """Scratch arrays of :func:`forward_dynamics_into` for 6 + n = ``n_dof`` coordinates."""
+    nb = n_dof - 5
+    return (
+        np.empty((nb, 3, 3)), np.empty((nb, 3)),  # relative poses
+        np.empty((nb, 6)), np.empty((5, 6)), np.empty((3, 3)),  # Newton–Euler
+        np.zeros(n_dof),  # ζ̇ = 0 of the bias
+        np.empty((nb, 6, 6)), np.empty((nb, 6, 6)), np.empty((n_dof, n_dof)),  # M
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def forward_dynamics_into(
+    xi: np.ndarray,
+    zeta: np.ndarray,
+    tau: np.ndarray,
+    v_c: np.ndarray,
+    v_c_dot: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    I_total: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+    ws: Workspace,
+    out: np.ndarray,
+) -> None:
+    """:func:`forward_dynamics` into ``out`` (6+n,), on the scratch :func:`dynamics_workspace`.
+
+    No allocation (but in the fallback below); the same numbers as
+    :func:`forward_dynamics`, which calls it.
+    """
+    rel_r, rel_p, wrench, work, rot, zero, x, composite, mass = ws
+    relative_poses_into(xi[6:], mount_rotation, mount_position, dh, rel_r, rel_p)
+    _newton_euler_into(
+        xi, zeta, zero, v_c, v_c_dot, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
+        D_lift, link_hydro, rho, strips, out, wrench, work, rot,
+    )  # fmt: skip
+    for i in range(out.shape[0]):  # τ − n, in place of the bias n
+        out[i] = tau[i] - out[i]
+    _composite_inertia_into(rel_r, rel_p, I_total, x, composite, mass)
+    if _cholesky_solve(mass, out):
+        return
     # M or τ − n not finite, or M not positive definite: LAPACK's LU, which
     # raises LinAlgError as before on non-finite or singular input.
-    return np.linalg.solve(_composite_inertia(rel_r, rel_p, I_total), rhs)
+    out[:] = np.linalg.solve(_composite_inertia(rel_r, rel_p, I_total), out)

@@ -26,8 +26,8 @@ from numba import njit
 
 from ..exceptions import DimensionError, ParameterError
 from .currents import CurrentModel, NoCurrent
-from .dynamics import forward_dynamics
-from .rotations import rzyx, tzyx
+from .dynamics import dynamics_workspace, forward_dynamics_into
+from .rotations import rzyx_into, tzyx_into
 from .uvms import UVMSModel
 
 __all__ = ["DEFAULT_STEP", "PeriodResult", "integrate_period", "rk4_step", "state_derivative"]
@@ -125,40 +125,52 @@ def _plant_derivative(
     link_hydro: np.ndarray,
     rho: float,
     strips: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(ξ̇, ζ̇, Ṫ) at stage time s [s] (see :func:`integrate_period`)."""
+    ws: tuple[np.ndarray, ...],
+    scratch: np.ndarray,
+    rot: np.ndarray,
+    xi_dot: np.ndarray,
+    zeta_dot: np.ndarray,
+    thrust_dot: np.ndarray,
+) -> None:
+    """(ξ̇, ζ̇, Ṫ) at stage time s [s] into xi_dot, zeta_dot, thrust_dot (:func:`integrate_period`).
+
+    ``ws`` is :func:`~.dynamics.dynamics_workspace`'s, ``scratch`` (4, max(6+n, 5+n))
+    and ``rot`` (2, 3, 3) hold F_td, τ, v_c, v̇_c and R_B^I, T(η2); ``rot[1]``'s
+    zero entries must be zero. No allocation.
+    """
     m = xi.shape[0]
     n_in = B.shape[1]
-    f_td = np.empty(n_in)
-    f_td[:5] = thrust
-    f_td[5:] = torque
-    tau = np.zeros(m)  # B F_td, loops keep numba off BLAS
-    for i in range(m):
+    f_td, tau, v_c, v_c_dot = scratch[0], scratch[1], scratch[2], scratch[3]
+    for i in range(5):
+        f_td[i] = thrust[i]
+    for i in range(5, n_in):
+        f_td[i] = torque[i - 5]
+    for i in range(m):  # τ = B F_td, loops keep numba off BLAS
         acc = 0.0
         for j in range(n_in):
             acc += B[i, j] * f_td[j]
         tau[i] = acc
-    v_c = np.empty(3)
-    v_c_dot = np.empty(3)
     phased = current.shape[0] > 3  # a fourth row: the phases (currents.py)
     for i in range(3):
         mean, amplitude, omega = current[0, i], current[1, i], current[2, i]
         angle = omega * s + current[3, i] if phased else omega * s
         v_c[i] = mean + amplitude * math.cos(angle)
         v_c_dot[i] = -amplitude * omega * math.sin(angle)
-    zeta_dot = forward_dynamics(
-        xi, zeta, tau, v_c, v_c_dot, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    forward_dynamics_into(
+        xi, zeta, tau[:m], v_c[:3], v_c_dot[:3], mount_rotation, mount_position, dh, I_rb,
+        I_a, I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, zeta_dot,
     )  # fmt: skip
     # ξ̇ = J_ξ^{-1} ζ = [R_B^I ν1; T(η2) ν2; q̇]
-    r = rzyx(xi[3], xi[4], xi[5])
-    t_inv = tzyx(xi[3], xi[4])
-    xi_dot = zeta.copy()
+    r, t_inv = rot[0], rot[1]
+    rzyx_into(xi[3], xi[4], xi[5], r)
+    tzyx_into(xi[3], xi[4], t_inv)
+    for i in range(m):
+        xi_dot[i] = zeta[i]
     for i in range(3):
         xi_dot[i] = r[i, 0] * zeta[0] + r[i, 1] * zeta[1] + r[i, 2] * zeta[2]
         xi_dot[3 + i] = t_inv[i, 0] * zeta[3] + t_inv[i, 1] * zeta[4] + t_inv[i, 2] * zeta[5]
-    thrust_dot = (thrust_target - thrust) * lag_rate
-    return xi_dot, zeta_dot, thrust_dot
+    for i in range(thrust.shape[0]):
+        thrust_dot[i] = (thrust_target[i] - thrust[i]) * lag_rate
 
 
 @njit(cache=True)
@@ -189,45 +201,63 @@ def _integrate_period_kernel(
     rho: float,
     strips: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """RK4 of (ξ, ζ, T) over one period; returns new (ξ, ζ, T, F_td)."""
+    """RK4 of (ξ, ζ, T) over one period; returns new (ξ, ζ, T, F_td).
+
+    The state and the stages live in preallocated arrays, updated entry by entry
+    with the operations of ``x + h k`` and ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)``.
+    """
+    m = xi.shape[0]
+    n_in = f_command.shape[0]
+    n_t = thrust.shape[0]
     sat = np.minimum(np.maximum(f_command, lower), upper)
     target = efficiency * sat[:5]
     torque = sat[5:].copy()
+    x_xi = xi.copy()
+    x_z = zeta.copy()
     if time_constant > 0.0:
         lag_rate = 1.0 / time_constant
         x_t = thrust.copy()
     else:  # no lag: T = η sat(T_cmd) at once, and stays there
         lag_rate = 0.0
         x_t = target.copy()
-    x_xi = xi.copy()
-    x_z = zeta.copy()
     h = period / substeps
     half = 0.5 * h
     sixth = h / 6.0
+    ws = dynamics_workspace(m)
+    scratch = np.empty((4, max(m, n_in)))
+    rot = np.zeros((2, 3, 3))
+    kx = np.empty((4, m))  # the stages k1..k4 of ξ, ζ, T
+    kz = np.empty((4, m))
+    kt = np.empty((4, n_t))
+    s_xi = np.empty(m)  # the state a stage is evaluated at
+    s_z = np.empty(m)
+    s_t = np.empty(n_t)
     args = (
         B, mount_rotation, mount_position, dh, I_rb, I_a, I_total, restoring,
-        D_quadratic, D_lift, link_hydro, rho, strips,
+        D_quadratic, D_lift, link_hydro, rho, strips, ws, scratch, rot,
     )  # fmt: skip
     for k in range(substeps):
         s = t + k * h
-        k1x, k1z, k1t = _plant_derivative(
-            s, x_xi, x_z, x_t, target, torque, lag_rate, current, *args
+        _plant_derivative(
+            s, x_xi, x_z, x_t, target, torque, lag_rate, current, *args, kx[0], kz[0], kt[0]
         )
-        k2x, k2z, k2t = _plant_derivative(
-            s + half, x_xi + half * k1x, x_z + half * k1z, x_t + half * k1t,
-            target, torque, lag_rate, current, *args,
-        )  # fmt: skip
-        k3x, k3z, k3t = _plant_derivative(
-            s + half, x_xi + half * k2x, x_z + half * k2z, x_t + half * k2t,
-            target, torque, lag_rate, current, *args,
-        )  # fmt: skip
-        k4x, k4z, k4t = _plant_derivative(
-            s + h, x_xi + h * k3x, x_z + h * k3z, x_t + h * k3t,
-            target, torque, lag_rate, current, *args,
-        )  # fmt: skip
-        x_xi = x_xi + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-        x_z = x_z + sixth * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
-        x_t = x_t + sixth * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+        for stage in range(1, 4):
+            step = h if stage == 3 else half
+            prev = stage - 1
+            for i in range(m):
+                s_xi[i] = x_xi[i] + step * kx[prev, i]
+                s_z[i] = x_z[i] + step * kz[prev, i]
+            for i in range(n_t):
+                s_t[i] = x_t[i] + step * kt[prev, i]
+            _plant_derivative(
+                s + step, s_xi, s_z, s_t, target, torque, lag_rate, current, *args,
+                kx[stage], kz[stage], kt[stage],
+            )  # fmt: skip
+        for i in range(m):
+            x_xi[i] = x_xi[i] + sixth * (kx[0, i] + 2.0 * kx[1, i] + 2.0 * kx[2, i] + kx[3, i])
+            x_z[i] = x_z[i] + sixth * (kz[0, i] + 2.0 * kz[1, i] + 2.0 * kz[2, i] + kz[3, i])
+        for i in range(n_t):
+            x_t[i] = x_t[i] + sixth * (kt[0, i] + 2.0 * kt[1, i] + 2.0 * kt[2, i] + kt[3, i])
     f_td = np.empty(sat.shape[0])
     f_td[:5] = x_t
     f_td[5:] = torque

@@ -26,6 +26,7 @@ __all__ = [
     "end_effector_jacobian",
     "frame_poses",
     "relative_poses",
+    "relative_poses_into",
     "state_transform",
     "state_transform_inverse",
     "task_jacobian",
@@ -52,6 +53,21 @@ def relative_poses(
     n = q.shape[0]
     rotations = np.empty((n + 1, 3, 3))
     positions = np.empty((n + 1, 3))
+    relative_poses_into(q, mount_rotation, mount_position, dh, rotations, positions)
+    return rotations, positions
+
+
+@njit(cache=True)
+def relative_poses_into(
+    q: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    rotations: np.ndarray,
+    positions: np.ndarray,
+) -> None:
+    """:func:`relative_poses` written into rotations (n + 1, 3, 3) and positions (n + 1, 3)."""
+    n = q.shape[0]
     for k in range(n + 1):
         alpha, a, d = dh[k, 0], dh[k, 1], dh[k, 2]
         theta = q[k] if k < n else 0.0
@@ -73,7 +89,6 @@ def relative_poses(
     p0, p1, p2 = p[0], p[1], p[2]
     for i in range(3):
         p[i] = mount_position[i] + (mr[i, 0] * p0 + mr[i, 1] * p1 + mr[i, 2] * p2)
-    return rotations, positions
 
 
 @njit(cache=True)

@@ -23,8 +23,10 @@ __all__ = [
     "rx",
     "rz",
     "rzyx",
+    "rzyx_into",
     "skew",
     "tzyx",
+    "tzyx_into",
     "tzyx_inverse",
 ]
 
@@ -71,10 +73,17 @@ def rz(angle: float) -> np.ndarray:
 @njit(cache=True)
 def rzyx(phi: float, theta: float, psi: float) -> np.ndarray:
     """R_B^I = Rz(ψ) Ry(θ) Rx(φ): body-to-NED rotation of ZYX Euler angles, (3, 3)."""
+    r = np.empty((3, 3))
+    rzyx_into(phi, theta, psi, r)
+    return r
+
+
+@njit(cache=True)
+def rzyx_into(phi: float, theta: float, psi: float, r: np.ndarray) -> None:
+    """:func:`rzyx` written into r (3, 3) (no allocation)."""
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
     cpsi, spsi = math.cos(psi), math.sin(psi)
-    r = np.empty((3, 3))
     r[0, 0] = cpsi * cth
     r[0, 1] = -spsi * cphi + cpsi * sth * sphi
     r[0, 2] = spsi * sphi + cpsi * cphi * sth
@@ -84,7 +93,6 @@ def rzyx(phi: float, theta: float, psi: float) -> np.ndarray:
     r[2, 0] = -sth
     r[2, 1] = cth * sphi
     r[2, 2] = cth * cphi
-    return r
 
 
 @njit(cache=True)
@@ -93,9 +101,16 @@ def tzyx(phi: float, theta: float) -> np.ndarray:
 
     Singular at θ = ±90°.
     """
+    t = np.zeros((3, 3))
+    tzyx_into(phi, theta, t)
+    return t
+
+
+@njit(cache=True)
+def tzyx_into(phi: float, theta: float, t: np.ndarray) -> None:
+    """:func:`tzyx` written into t (3, 3), whose zero entries must be zero already."""
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, tth = math.cos(theta), math.tan(theta)
-    t = np.zeros((3, 3))
     t[0, 0] = 1.0
     t[0, 1] = sphi * tth
     t[0, 2] = cphi * tth
@@ -103,7 +118,6 @@ def tzyx(phi: float, theta: float) -> np.ndarray:
     t[1, 2] = -sphi
     t[2, 1] = sphi / cth
     t[2, 2] = cphi / cth
-    return t
 
 
 @njit(cache=True)

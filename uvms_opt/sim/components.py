@@ -10,6 +10,11 @@ hierarchical QP planned in the loop (:class:`OnlineHQP`).
 
 from __future__ import annotations
 
+import copy
+import hashlib
+import pickle
+import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import NamedTuple, Protocol, runtime_checkable
@@ -23,6 +28,7 @@ from ..control.base import Reference
 from ..estimation.base import Estimator
 from ..exceptions import ParameterError
 from ..model.uvms import UVMSModel
+from ..planning.config import PlannerConfig
 from ..planning.hqp import HierarchicalPlanner, build_hqp_planner
 from ..planning.planner import KinematicPlanner, Plan, build_planner, integrate_configuration
 from ..planning.trajectories import Trajectory
@@ -45,6 +51,7 @@ __all__ = [
     "build_allocator",
     "build_estimator",
     "build_reference",
+    "cached_plan",
 ]
 
 DISTURBANCE = "disturbance estimate"
@@ -113,13 +120,20 @@ class OfflinePlan:
         ξ_d(0) (6+n,) [m, rad].
     duration
         Horizon [s]; None: the trajectory's.
+    plan
+        ``planner.run(xi0, duration)`` when it is known already (the registry's
+        closed-form planners keep their recent plans, :func:`cached_plan`).
     """
 
     def __init__(
-        self, planner: KinematicPlanner, xi0: np.ndarray, duration: float | None = None
+        self,
+        planner: KinematicPlanner,
+        xi0: np.ndarray,
+        duration: float | None = None,
+        plan: Plan | None = None,
     ) -> None:
         self.planner = planner
-        self.plan = planner.run(xi0, duration)
+        self.plan = planner.run(xi0, duration) if plan is None else plan
         self.time = self.plan.time
         self.trajectory = planner.trajectory
 
@@ -238,10 +252,54 @@ ALLOCATORS: Registry[AllocatorFactory] = Registry("allocator")
 """The allocators by name."""
 
 
+_PLANS: OrderedDict[bytes, Plan] = OrderedDict()
+_PLANS_LOCK = threading.Lock()
+PLAN_CACHE_SIZE = 16
+"""How many closed-form plans :func:`cached_plan` keeps (the most recently used)."""
+
+
+def cached_plan(model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
+                duration: float | None, plan: Plan | None = None) -> Plan | None:  # fmt: skip
+    """The closed-form plan of these inputs, planned before in this process; or None.
+
+    Called with ``plan``, keeps it (a copy) under these inputs. The key is a
+    digest of everything the plan depends on — the nominal model's parameters
+    and options, the planner's settings with their trajectory, ξ_d(0) and the
+    horizon — so that the runs of a campaign, whose draws change the plant and
+    the sensors but not these, plan once. Inputs that cannot be pickled are
+    never cached. A hit is a copy of the plan it keeps: the same numbers as
+    planning again.
+    """
+    try:
+        blob = pickle.dumps(
+            (model.params, model.options, config, np.asarray(xi0, dtype=float), duration),
+            protocol=pickle.HIGHEST_PROTOCOL,
+        )
+    except (pickle.PicklingError, TypeError, AttributeError, ValueError):
+        return None
+    key = hashlib.sha256(blob).digest()
+    with _PLANS_LOCK:  # runs in threads (a dask worker's) share the plans
+        if plan is not None:
+            _PLANS[key] = copy.deepcopy(plan)
+            while len(_PLANS) > PLAN_CACHE_SIZE:
+                _PLANS.popitem(last=False)
+            return plan
+        kept = _PLANS.get(key)
+        if kept is None:
+            return None
+        _PLANS.move_to_end(key)
+    return copy.deepcopy(kept)
+
+
 def _closed_form(variant: str) -> PlannerFactory:
     def factory(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> ReferenceSource:
         config = replace(scenario.planner, variant=variant)
-        return OfflinePlan(build_planner(model, config, xi0), xi0, scenario.duration)
+        planner = build_planner(model, config, xi0)
+        plan = cached_plan(model, config, xi0, scenario.duration)
+        source = OfflinePlan(planner, xi0, scenario.duration, plan=plan)
+        if plan is None:
+            cached_plan(model, config, xi0, scenario.duration, source.plan)
+        return source
 
     return factory
 

@@ -14,7 +14,9 @@ One control period k, at t_k = k Δt (docs/model.md §11, "One control period an
 5. the allocator maps u_c to actuator commands within the bounds at t_k;
 6. the plant integrates [t_k, t_{k+1}] with the command held.
 
-The loop only wires the components and records (:class:`SimulationResult`);
+The loop only wires the components and records (:class:`SimulationResult`;
+what derives from the true state alone — the disturbance δ, the end-effector's
+pose and errors — is computed for all samples after the loop, :mod:`.truth`);
 metrics and files read the record. Every random draw comes from one generator
 seeded by the scenario.
 """

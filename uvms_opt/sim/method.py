@@ -24,7 +24,6 @@ from ..control.base import Controller, Reference
 from ..control.config import CONTROLLERS, build_controller
 from ..estimation.base import Estimator, StateEstimate
 from ..exceptions import ConfigError, ParameterError
-from ..model.rotations import rotation_log
 from ..model.uvms import UVMSModel
 from ..names import check_name
 from ..planning.hqp import HierarchicalPlanner
@@ -46,6 +45,7 @@ from .plant import Plant, actuation_parameters
 from .result import SimulationResult, allocate_result
 from .scenario import Scenario
 from .status import assess_run, check_limits
+from .truth import record_truth
 
 __all__ = ["Method", "Progress", "build_method", "method_name", "nominal_model"]
 
@@ -199,25 +199,20 @@ class Method:
         report = max(1, n // 10)
         status, message, last = "ok", "", n
         check = interrupts.check
+        times = source.time.tolist()
+        nothing = np.zeros(m)  # ξ · 0 is NaN exactly when ξ holds a NaN or an inf
         for k in range(n):
             check()  # SIGINT under the command line: stop between two periods
-            t = float(source.time[k])
+            t = times[k]
             xi, zeta = plant.xi, plant.zeta
-            # --- record the true state and the disturbance the controller faces
+            # --- record the true state (what derives from it alone: after the loop)
             res.time[k] = t
             res.xi[k], res.zeta[k] = xi, zeta
             res.f_delivered[k] = plant.f_td
             res.tau_delivered[k] = B @ plant.f_td
-            zeta_dot = plant.acceleration(t)
-            res.delta_true[k] = model.inverse_dynamics(xi, zeta, zeta_dot) - tau_prev
-            rot_e, pos_e = plant.model.end_effector_pose(xi)
-            res.ee_position[k] = pos_e
-            res.ee_reference[k] = position[k]
-            res.ee_error_position[k] = math.dist(pos_e, position[k])
-            res.ee_error_orientation[k] = math.hypot(*rotation_log(rotation[k].T @ rot_e))
             speed = math.sqrt(float(zeta @ zeta))
             if (
-                not (np.isfinite(xi).all() and np.isfinite(speed))
+                not (math.isfinite(float(xi @ nothing)) and math.isfinite(speed))
                 or speed > _MAX_SPEED
                 or abs(xi[4]) > _MAX_PITCH
             ):
@@ -273,6 +268,7 @@ class Method:
             plant.step(t, a.f_td)
             if progress is not None and (k + 1) % report == 0:
                 progress((k + 1) / n)
+        record_truth(res, plant.model, plant.current, model, samples, last)
         if last < n:
             res.truncate(last)
         res.health = assess_run(res, self.scenario.table, model.thrusters.actuated)

@@ -8,13 +8,15 @@ over each control period.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from ..allocation.faults import Fault
 from ..model.currents import CurrentModel, NoCurrent, varied_paper_current
-from ..model.integration import integrate_period
+from ..model.integration import _integrate_period_kernel, integrate_period
 from ..model.parameters import UVMSParameters
 from ..model.uvms import UVMSModel
 from .scenario import PlantConfig
@@ -110,6 +112,31 @@ class Plant:
         self.zeta = np.array(zeta, dtype=float)
         self.thrust = np.zeros(model.thrusters.n_thrusters)
         self.f_td = np.zeros(model.thrusters.n_inputs)
+        self._shape = (model.n_dof,)
+        self._kernel: tuple[CurrentModel, np.ndarray, tuple[Any, ...]] | None = None
+
+    def _kernel_args(self) -> tuple[np.ndarray, tuple[Any, ...]] | None:
+        """The current's coefficients and the model's packed arrays, built once per current.
+
+        None when the current has no coefficients (the Python integration).
+        """
+        if self._kernel is None or self._kernel[0] is not self.current:
+            coefficients = self.current.coefficients()
+            if coefficients is None:
+                return None
+            coefficients = np.ascontiguousarray(coefficients, dtype=float)
+            if coefficients.shape not in ((3, 3), (4, 3)) or not (
+                0.0 < self.period < math.inf and self.substeps >= 1
+            ):
+                return None  # integrate_period reports it
+            th, a = self.model.thrusters, self.model._a
+            args = (
+                th.B, th.lower, th.upper, float(th.time_constant), float(th.efficiency),
+                a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total,
+                a.restoring, a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
+            )  # fmt: skip
+            self._kernel = (self.current, coefficients, args)
+        return self._kernel[1], self._kernel[2]
 
     @classmethod
     def from_config(
@@ -131,6 +158,21 @@ class Plant:
         if self.fault is not None and self.fault.active(t):
             f_command = np.array(f_command, dtype=float)
             f_command[self.fault.actuator] = self.fault.value
+        kernel = self._kernel_args()
+        if (
+            kernel is not None
+            and type(f_command) is np.ndarray
+            and f_command.dtype == np.float64
+            and f_command.shape == self.f_td.shape
+            and f_command.flags.c_contiguous
+            and self.xi.shape == self.zeta.shape == self._shape
+            and self.thrust.shape == (5,)
+        ):  # what integrate_period would check, on the plant's own state: call its kernel
+            self.xi, self.zeta, self.thrust, self.f_td = _integrate_period_kernel(
+                float(t), self.xi, self.zeta, self.thrust, f_command, self.period,
+                self.substeps, kernel[0], *kernel[1],
+            )  # fmt: skip
+            return
         r = integrate_period(
             self.model, t, self.xi, self.zeta, self.thrust, f_command, self.period,
             self.substeps, self.current,
