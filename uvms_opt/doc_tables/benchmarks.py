@@ -1,4 +1,4 @@
-"""Generator of the campaign-speed tables (``benchmarks/bench_campaign.py``'s JSON)."""
+"""Generators of the benchmark tables (the JSON of ``benchmarks/bench_campaign.py``, ``bench_ab.py``, ``bench_runs_ab.py``)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 from .fmt import fixed, pct, table
 from .single_seed import read_json
 
-__all__ = ["bench_campaign", "render_campaign"]
+__all__ = ["bench_ab", "bench_campaign", "bench_runs_ab", "render_campaign"]
 
 
 def render_campaign(rec: dict[str, Any]) -> str:
@@ -97,3 +97,45 @@ def render_campaign(rec: dict[str, Any]) -> str:
 def bench_campaign(root: Path, data: str = "benchmarks/results/campaign.json") -> str:
     """``benchmarks/bench_campaign.py --save``'s result: speed-ups and the overhead's parts."""
     return render_campaign(read_json(root, data))
+
+
+def bench_ab(root: Path, data: str = "benchmarks/results/ab.json") -> str:
+    """``benchmarks/bench_ab.py --save``'s rows: µs before and after, the paired ratio."""
+    rec = read_json(root, data)
+    rows = [
+        [r["name"], fixed(r["before_us"], 1), fixed(r["after_us"], 1),
+         fixed(r["paired_ratio"], 3)]
+        for r in rec["rows"]
+    ]  # fmt: skip
+    return table(["row", "before µs (median)", "after µs (median)", "paired ratio"], rows)
+
+
+def _speedup(r: dict[str, Any]) -> str:
+    return (f"{fixed(r['speedup_median'], 2)}× ({fixed(r['speedup_min'], 2)}–"
+            f"{fixed(r['speedup_max'], 2)})")  # fmt: skip
+
+
+def bench_runs_ab(
+    root: Path,
+    kept: str = "benchmarks/results/runs_ab.json",
+    cold: str = "benchmarks/results/runs_ab_cold.json",
+) -> str:
+    """``benchmarks/bench_runs_ab.py --save`` (plan kept) and ``--cold-plans``: µs per period, speed-ups."""
+    a = {(r["scenario"], r["method"]): r for r in read_json(root, kept)["rows"]}
+    b = {(r["scenario"], r["method"]): r for r in read_json(root, cold)["rows"]}
+    rows = []
+    for key, r in a.items():
+        c = b.get(key)
+        rows.append([
+            key[0], key[1],
+            f"{fixed(r['before_us_per_period'], 0)} / {fixed(r['after_us_per_period'], 0)}",
+            _speedup(r),
+            "—" if c is None else
+            f"{fixed(c['before_us_per_period'], 0)} / {fixed(c['after_us_per_period'], 0)}",
+            "—" if c is None else _speedup(c),
+        ])  # fmt: skip
+    return table(
+        ["scenario", "method", "plan kept: before / after µs per period", "speed-up",
+         "planned each run: before / after µs per period", "speed-up"],
+        rows,
+    )  # fmt: skip

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from .benchmarks import bench_campaign
+from .benchmarks import bench_ab, bench_campaign, bench_runs_ab
 from .blocks import Block, Generator, find_blocks, rewrite
 from .campaigns import (
     campaign_bounds,
@@ -30,7 +30,9 @@ __all__ = ["GENERATORS", "check", "doc_files", "update"]
 GENERATORS: Mapping[str, Generator] = {
     f.__name__: f
     for f in (
+        bench_ab,
         bench_campaign,
+        bench_runs_ab,
         campaign_bounds,
         campaign_claims,
         campaign_findings,
