@@ -1,4 +1,8 @@
-"""Generators of the benchmark tables (the JSON of ``benchmarks/bench_campaign.py``, ``bench_ab.py``, ``bench_runs_ab.py``)."""
+"""Generators of the benchmark tables: the JSON of ``benchmarks/bench_*.py --save``.
+
+``bench_campaign.py`` (campaign speed), ``bench_ab.py`` (hot paths against a former
+revision) and ``bench_runs_ab.py`` (whole runs against a former revision).
+"""
 
 from __future__ import annotations
 
@@ -120,7 +124,7 @@ def bench_runs_ab(
     kept: str = "benchmarks/results/runs_ab.json",
     cold: str = "benchmarks/results/runs_ab_cold.json",
 ) -> str:
-    """``benchmarks/bench_runs_ab.py --save`` (plan kept) and ``--cold-plans``: µs per period, speed-ups."""
+    """``bench_runs_ab.py --save`` (plan kept) and ``--cold-plans``: µs per period, speed-ups."""
     a = {(r["scenario"], r["method"]): r for r in read_json(root, kept)["rows"]}
     b = {(r["scenario"], r["method"]): r for r in read_json(root, cold)["rows"]}
     rows = []
