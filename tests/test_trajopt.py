@@ -191,3 +191,15 @@ def test_hull_clearance_of_the_initial_arm_and_of_the_plan(short_plan):
     assert hull_clearance(model, up).minimum < 0.0
     assert set(short_plan.hull_clearance) == {"link1", "link2", "link3", "payload"}
     assert short_plan.summary()["trajopt"]["hull_clearance_m"] == short_plan.hull_clearance
+
+
+def test_a_run_on_a_plan_that_stopped_early_says_so_in_its_message():
+    # one SQP iteration cannot converge: the run is degraded, and its message names the
+    # plan's own status instead of only counting every sample as a failed planner step
+    from uvms_opt.sim import simulate
+
+    scenario = load("line", {**SHORT, "planner": {"trajopt": {"max_iterations": 1}}})
+    result = simulate(scenario, "trajopt")
+    assert result.status == "degraded"
+    assert result.message.startswith("offline plan degraded: trajopt: max_iterations")
+    assert "planner steps failed" in result.message

@@ -274,6 +274,10 @@ class Method:
         res.health = assess_run(res, self.scenario.table, model.thrusters.actuated)
         if status == "ok" and res.health.degraded:
             status, message = "degraded", res.health.message
+            plan = self.source.plan if isinstance(self.source, OfflinePlan) else None
+            if plan is not None and plan.status not in ("ok", "optimal"):
+                # every sample carries the offline plan's status: say what the plan said
+                message = f"offline plan {plan.status}: {plan.message}; {message}"
         res.status, res.message = status, message
         res.wall_time = self.build_time + (_time.perf_counter() - wall0)
         for w in watchers:
