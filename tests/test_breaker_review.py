@@ -180,3 +180,32 @@ def test_a_bad_model_file_of_a_scenario_is_named_in_its_error(tmp_path, text, in
     msg = str(info.value)
     assert info.value.field == "model" and str(params) in msg and inner in msg, msg
     assert "\n" not in msg
+
+
+def test_a_fifo_as_an_input_file_is_refused_not_waited_on(tmp_path):
+    # before: `uvms-opt model --params fifo.toml` blocked in open() for ever
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "p.toml"
+    os.mkfifo(fifo)
+    code = (
+        "import sys\nfrom uvms_opt.exceptions import ConfigError\n"
+        "from uvms_opt.io import read_toml\n"
+        f"try:\n    read_toml({str(fifo)!r})\nexcept ConfigError as exc:\n    print(exc)\n"
+        "    sys.exit(2)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert (
+        done.stdout.strip()
+        == f"{fifo}: not a regular file (a FIFO, socket or device): not an input file"
+    )
+
+
+def test_a_device_as_an_input_file_is_refused():
+    from uvms_opt.io import read_text
+
+    with pytest.raises(ConfigError) as info:
+        read_text("/dev/null")
+    assert "not a regular file" in str(info.value)

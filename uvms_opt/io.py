@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 import tomllib
 from collections.abc import Mapping
@@ -81,10 +82,17 @@ def read_text(path: str | os.PathLike[str], source: str | None = None) -> str:
     Raises
     ------
     ConfigError
-        Field ``source`` (default: the path): missing, unreadable, too large or
-        not UTF-8 text.
+        Field ``source`` (default: the path): missing, unreadable, not a regular
+        file (a FIFO or a device, whose read would block or never end), too
+        large or not UTF-8 text.
     """
     name = str(path) if source is None else source
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise ConfigError(name, f"cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):  # a folder: open() says so
+        raise ConfigError(name, "not a regular file (a FIFO, socket or device): not an input file")
     try:
         with open(path, "rb") as f:
             data = f.read(MAX_FILE_BYTES + 1)
