@@ -387,7 +387,7 @@ def test_parameters_are_copied_and_read_only() -> None:
         ({"scales": np.r_[-np.ones(1), np.ones(8)]}, "scales"),
         ({"scales": np.r_[np.ones(8), np.inf]}, "scales"),
         ({"epsilon": np.r_[np.zeros(8), np.inf]}, "epsilon"),
-        ({"epsilon": np.r_[np.zeros(3), 0.1, np.zeros(5)]}, "epsilon"),  # ε_4 ≠ 0
+        ({"epsilon": np.r_[np.zeros(3), 0.1, np.zeros(5)]}, "epsilon[3]"),  # ε_4 ≠ 0
         ({"discretization": 1}, "discretization"),
         ({"discretization": 2.5}, "discretization"),
         ({"discretization": True}, "discretization"),

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, ParameterError
 from ..model.thrusters import ThrusterModel
 from ..qp.checks import check_time as _check_time
 
@@ -96,6 +96,10 @@ class Allocator(ABC):
     """
 
     def __init__(self, thrusters: ThrusterModel) -> None:
+        if not isinstance(thrusters, ThrusterModel):
+            raise ParameterError(
+                "thrusters", f"expected a ThrusterModel (UVMSModel.thrusters), got {thrusters!r}"
+            )
         self.thrusters = thrusters
 
     @abstractmethod

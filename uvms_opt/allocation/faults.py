@@ -11,7 +11,7 @@ it would never act.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,12 +96,24 @@ class FaultMask:
         object.__setattr__(self, "faults", faults)
 
     @classmethod
-    def of(cls, faults: FaultMask | Iterable[Fault] | None) -> FaultMask:
-        """``faults`` as a mask (None: no fault)."""
+    def of(cls, faults: FaultMask | Fault | Iterable[Fault] | None) -> FaultMask:
+        """``faults`` as a mask (None: no fault; one :class:`Fault`: that fault).
+
+        Raises
+        ------
+        ParameterError
+            Field ``fault``: not a mask, a Fault, nor an iterable of Faults.
+        """
         if faults is None:
             return cls()
         if isinstance(faults, FaultMask):
             return faults
+        if isinstance(faults, Fault):
+            return cls((faults,))
+        if isinstance(faults, (str, bytes, Mapping)) or not isinstance(faults, Iterable):
+            raise ParameterError(
+                "fault", f"expected a FaultMask, a Fault or Faults, got {faults!r}"[:300]
+            )
         return cls(tuple(faults))
 
     def __iter__(self) -> Iterator[Fault]:

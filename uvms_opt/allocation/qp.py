@@ -234,7 +234,7 @@ class QPAllocator(Allocator):
         slack_weight: npt.ArrayLike = 1e4,
         rate_limit: bool = False,
         dt: float = 0.02,
-        fault: FaultMask | Iterable[Fault] | None = None,
+        fault: FaultMask | Fault | Iterable[Fault] | None = None,
         margin: npt.ArrayLike = 0.0,
         *,
         rate: npt.ArrayLike | None = None,
@@ -311,7 +311,7 @@ class QPAllocator(Allocator):
         delta[: th.n_thrusters] = a * lag_gap / th.efficiency
         return delta
 
-    def set_faults(self, faults: FaultMask | Iterable[Fault] | None) -> None:
+    def set_faults(self, faults: FaultMask | Fault | Iterable[Fault] | None) -> None:
         """Stuck actuators from now on (None or empty: none).
 
         Parameters

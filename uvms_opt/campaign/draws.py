@@ -24,15 +24,20 @@ from ..exceptions import ParameterError
 from ..model.parameter_types import UNCERTAINTY_GROUPS
 
 __all__ = [
+    "MAX_RUNS",
     "VARIABLES",
     "Distribution",
     "Draw",
     "Variable",
+    "check_variable",
     "draw",
     "draws",
     "parse_distribution",
     "parse_vary",
 ]
+
+MAX_RUNS = 10_000
+"""The most draws of one campaign (the command line's ``--runs`` bound too)."""
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _CALL = re.compile(r"^\s*(const|uniform|normal|choice)\s*\((.*)\)\s*$")
@@ -173,6 +178,45 @@ def _variables(n_joints: int = 3) -> tuple[Variable, ...]:
 VARIABLES: tuple[Variable, ...] = _variables()
 """The variables, in the order of their streams (a new one goes at the end)."""
 
+_SIGNS = ("uncertainty_sign", "offset_sign")
+_FRACTIONS = ("fault_at",)
+
+
+def _support(dist: Distribution) -> tuple[float, ...] | None:
+    """The values ``dist`` can give, or (low, high) of a uniform; None: unbounded or none."""
+    if dist.kind in ("const", "choice"):
+        return dist.params
+    if dist.kind == "uniform":
+        return dist.params
+    if dist.kind == "normal" and dist.params[1] == 0.0:
+        return dist.params[:1]
+    return None
+
+
+def check_variable(name: str, dist: Distribution) -> None:
+    """Refuse a distribution that cannot give a valid value of variable ``name``.
+
+    A sign (``uncertainty_sign``, ``offset_sign``) takes only −1 and +1 (a
+    ``const`` or a ``choice`` of them); ``fault_at`` is a fraction of the run, in
+    [0, 1] (a ``uniform`` within it, or values within it).
+
+    Raises
+    ------
+    ParameterError
+        Field ``vary.<name>``.
+    """
+    values = _support(dist)
+    if name in _SIGNS:
+        if dist.kind not in ("const", "choice") or any(v not in (-1.0, 1.0) for v in dist.params):
+            raise ParameterError(
+                f"vary.{name}", f"a sign takes only -1 and 1 (const or choice), got {dist}"
+            )
+    elif name in _FRACTIONS:
+        if values is None or any(not 0.0 <= v <= 1.0 for v in values):
+            raise ParameterError(
+                f"vary.{name}", f"expected values in [0, 1] (a fraction of the run), got {dist}"
+            )
+
 
 def parse_vary(items: Sequence[str] | str | None) -> dict[str, Distribution]:
     """``["payload_mass=uniform(0,2)", ...]`` (or one comma-joined text) as name → distribution.
@@ -186,6 +230,8 @@ def parse_vary(items: Sequence[str] | str | None) -> dict[str, Distribution]:
     if items is None:
         return {}
     if isinstance(items, str):
+        if not items.strip():
+            raise ParameterError("vary", "empty; expected NAME=DIST[,NAME=DIST...]")
         items = _split_items(items)
     known = [v.name for v in VARIABLES]
     out: dict[str, Distribution] = {}
@@ -196,7 +242,10 @@ def parse_vary(items: Sequence[str] | str | None) -> dict[str, Distribution]:
             raise ParameterError("vary", f"expected NAME=DIST, got {item!r}")
         if name not in known:
             raise ParameterError("vary", f"unknown name {name!r}; known: {', '.join(known)}")
+        if name in out:
+            raise ParameterError("vary", f"{name!r} given twice; give each name once")
         out[name] = parse_distribution(dist, f"vary.{name}")
+        check_variable(name, out[name])
     return out
 
 
@@ -358,9 +407,11 @@ def draws(
     vary: Mapping[str, Distribution] | None = None,
     start: int = 0,
 ) -> list[Draw]:
-    """Draws ``start .. start + n − 1`` (:func:`draw`)."""
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ParameterError("runs", f"expected an integer >= 1, got {n!r}")
+    """Draws ``start .. start + n − 1`` (:func:`draw`); n in [1, :data:`MAX_RUNS`]."""
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
+        raise ParameterError("runs", f"expected an integer in [1, {MAX_RUNS}], got {n!r}")
+    for name, dist in (vary or {}).items():
+        check_variable(name, dist)
     if isinstance(campaign_seed, bool) or not isinstance(campaign_seed, int) or campaign_seed < 0:
         raise ParameterError("seed", f"expected an integer >= 0, got {campaign_seed!r}")
     return [draw(i, campaign_seed, offsets, duration, vary) for i in range(start, start + n)]

@@ -10,19 +10,53 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, runtime_checkable
 
-from ..exceptions import ParameterError
+from ..exceptions import ParameterError, UvmsError
+from ..interrupts import check as _interrupt_check
 
 __all__ = [
     "DaskExecutor",
     "Executor",
     "LocalExecutor",
     "SerialExecutor",
+    "WorkerError",
     "executor_for",
 ]
+
+
+class WorkerError(UvmsError, RuntimeError):
+    """A worker process died under a run (killed, out of memory): one line, no traceback."""
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: SIGINT is the parent's to honour (it stops between runs)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _submit_ignoring_sigint(
+    pool: ProcessPoolExecutor, fn: Callable[[Any], Any], task: Any
+) -> Future[Any]:
+    """``pool.submit``, with SIGINT ignored while it may spawn a worker.
+
+    A spawned interpreter inherits an ignored SIGINT and then never installs
+    its ``KeyboardInterrupt`` handler, so a Ctrl-C that reaches the process
+    group while a worker is still starting cannot kill it (the initializer
+    covers the rest of its life). The parent's handler is put back at once:
+    the window is the few milliseconds of ``submit``.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return pool.submit(fn, task)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return pool.submit(fn, task)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @runtime_checkable
@@ -70,7 +104,9 @@ class LocalExecutor:
     def _get(self) -> ProcessPoolExecutor:
         if self._pool is None:
             ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=ctx, initializer=_ignore_sigint
+            )
         return self._pool
 
     def imap_unordered(  # noqa: D102
@@ -84,14 +120,26 @@ class LocalExecutor:
         while True:
             while not exhausted and len(pending) < limit:
                 try:
-                    pending.add(pool.submit(fn, next(it)))
+                    task = next(it)
                 except StopIteration:
                     exhausted = True
+                else:
+                    pending.add(_submit_ignoring_sigint(pool, fn, task))
             if not pending:
                 return
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
-                yield f.result()
+                try:
+                    result = f.result()
+                except BrokenProcessPool:
+                    pool.shutdown(wait=False, cancel_futures=True)  # unusable now
+                    self._pool = None
+                    _interrupt_check()  # the cause was a Ctrl-C: exit 130, not an error
+                    raise WorkerError(
+                        "workers: a worker process ended abruptly under a run (killed or "
+                        "out of memory?); the finished runs are kept"
+                    ) from None
+                yield result
 
     def close(self) -> None:  # noqa: D102
         if self._pool is not None:
@@ -125,6 +173,9 @@ class DaskExecutor:
                 dashboard_address=None,
             )  # fmt: skip
             self._client = Client(self._cluster)
+            # its workers are this process group's: a Ctrl-C is the parent's to honour
+            # (one still starting can print a traceback; the parent exits 130 all the same)
+            self._client.run(_ignore_sigint)
         else:
             try:
                 self._client = Client(address, timeout="20s")

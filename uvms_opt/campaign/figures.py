@@ -17,7 +17,30 @@ import numpy as np
 from ..io import atomic_write_bytes
 from .table import FAILED
 
-__all__ = ["varied_columns", "write_figures"]
+__all__ = ["remove_stale_figures", "varied_columns", "write_figures"]
+
+_PATTERNS = ("distributions.png", "paired_differences.png", "vs_*.png")
+"""The names of the files :func:`write_figures` writes (nothing else is removed)."""
+
+
+def remove_stale_figures(folder: Path, keep: Sequence[Path] = ()) -> list[Path]:
+    """Remove the campaign figures in ``folder`` not in ``keep``; the paths removed.
+
+    A re-run with fewer methods or fewer varied parameters writes fewer figures;
+    an earlier run's ``paired_differences.png`` or ``vs_<parameter>.png`` left
+    beside them would describe another campaign. Only names :func:`write_figures`
+    writes are touched.
+    """
+    if not folder.is_dir():
+        return []
+    kept = {p.name for p in keep}
+    removed = []
+    for pattern in _PATTERNS:
+        for path in sorted(folder.glob(pattern)):
+            if path.name not in kept and path.is_file():
+                path.unlink()
+                removed.append(path)
+    return removed
 
 
 def varied_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -116,4 +139,5 @@ def write_figures(
             paths.append(folder / f"vs_{p}.png")
             _save(fig, paths[-1], close=False)
         plt.close(fig)
+    remove_stale_figures(folder, paths)
     return paths

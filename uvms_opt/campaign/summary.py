@@ -188,8 +188,9 @@ def write_summary(
     """``summary.json``, ``summary.md`` and (``figures``) ``figures/`` into the folder ``root``."""
     atomic_write_json(root / "summary.json", summary)
     atomic_write_text(root / "summary.md", markdown(summary))
-    if not figures:
-        return
-    from .figures import write_figures
+    from .figures import remove_stale_figures, write_figures
 
+    if not figures:
+        remove_stale_figures(root / "figures")  # an earlier run's figures are not this summary's
+        return
     write_figures(root / "figures", rows, methods, summary["metrics"])

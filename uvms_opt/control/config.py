@@ -82,10 +82,8 @@ class ControllerConfig:
                 vector(f, "epsilon", n_dof, -1e3, 1e3, fp),
                 pairs=f.get("pairs"),
             )
-        except ParameterError as exc:
-            if exc.field != "pairs":
-                raise
-            raise ParameterError(f"{fp}.pairs", exc.message) from None
+        except ParameterError as exc:  # the compensator's own checks: the scenario's field
+            raise ParameterError(f"{fp}.{exc.field}", exc.message) from None
         h = table(c, "hinf", p)
         hp = f"{p}.hinf"
         r = number(h, "r", 1e-9, 1e9, hp)

@@ -200,7 +200,7 @@ class FuzzyCompensator:
             raise ParameterError("epsilon", f"must be finite, got {eps.tolist()}")
         if eps[_ROLL] != 0.0:
             raise ParameterError(
-                "epsilon", f"epsilon[3] (roll, not actuated) must be 0, got {eps[_ROLL]}"
+                f"epsilon[{_ROLL}]", f"must be 0 (roll, not actuated), got {eps[_ROLL]}"
             )
         self._discretization = _check_discretization(discretization)
         self._pairs = _check_pairs(pairs, n)

@@ -181,6 +181,17 @@ def _arm(d: dict[str, Any], path: str, ctx: Context) -> None:
     joints, n = d["joints"], len(d["joints"])
     if len(d["links"]) != n:
         raise ParameterError(f"{path}.links", f"expected {n} links, one per joint")
+    seen: dict[str, int] = {}
+    for k, j in enumerate(joints):
+        name = j.get("name")
+        if name is None:
+            continue
+        if name in seen:
+            raise ParameterError(
+                f"{path}.joints[{k}].name",
+                f"{name!r} is already the name of joints[{seen[name]}]; joint names are unique",
+            )
+        seen[name] = k
     q0 = d["initial_q_deg"]
     if len(q0) != n:
         raise ParameterError(

@@ -15,9 +15,9 @@ import hashlib
 import pickle
 import threading
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -52,6 +52,7 @@ __all__ = [
     "build_estimator",
     "build_reference",
     "cached_plan",
+    "recorded_table",
 ]
 
 DISTURBANCE = "disturbance estimate"
@@ -316,6 +317,30 @@ PLANNERS.register(
     "pinv", _closed_form("pinv"),
     summary="Closed form: the end-effector task alone by the pseudo-inverse; planned offline.",
 )  # fmt: skip
+
+
+PLANNER_VARIANTS = {"c1": "c1", "c2": "c2", "pinv": "pinv", "hqp": "c1"}
+"""The closed-form variant each named planner runs, whatever ``planner.variant`` says."""
+
+
+def recorded_table(table: Mapping[str, Any], planner: str) -> dict[str, Any]:
+    """The scenario ``table`` as run by the planner named ``planner``, for a run's record.
+
+    The planner's name chooses the variant (``c2`` runs (41) even on a
+    scenario whose ``planner.variant`` is ``"c1"``, as the shipped ones are);
+    the record carries the variant that ran, so that it does not contradict
+    its ``components``. The run's numbers are those of the name either way.
+    """
+    out = dict(table)
+    variant = PLANNER_VARIANTS.get(planner)
+    plan = out.get("planner")
+    if (
+        variant is not None
+        and isinstance(plan, Mapping)
+        and plan.get("variant", variant) != variant
+    ):
+        out["planner"] = {**plan, "variant": variant}
+    return out
 
 
 @PLANNERS.register("hqp")

@@ -39,6 +39,7 @@ from .components import (
     build_allocator,
     build_estimator,
     build_reference,
+    recorded_table,
 )
 from .observer import Observer, Period, as_observer
 from .plant import Plant, actuation_parameters
@@ -141,7 +142,9 @@ class Method:
 
     def run(
         self,
-        observers: Iterable[Observer | Callable[[Period], object]] = (),
+        observers: Iterable[Observer | Callable[[Period], object]]
+        | Observer
+        | Callable[[Period], object] = (),
         progress: Progress | None = None,
     ) -> SimulationResult:
         """Run the closed loop and record it.
@@ -149,7 +152,7 @@ class Method:
         Parameters
         ----------
         observers
-            :class:`Observer` objects or callables of a :class:`Period`.
+            :class:`Observer` objects or callables of a :class:`Period` (or one).
         progress
             Called with the completed fraction in [0, 1] about every 10 % of the run.
 
@@ -172,8 +175,16 @@ class Method:
         """
         if self._ran:
             raise ConfigError("method", "a Method runs once; build_method() a new one")
+        if isinstance(observers, Observer) or callable(observers):
+            observers = (observers,)
+        try:
+            given = list(observers)
+        except TypeError:
+            raise ParameterError(
+                "observers", f"expected a sequence of Observers or callables, got {observers!r}"
+            ) from None
+        watchers = [as_observer(o) for o in given]
         self._ran = True
-        watchers = [as_observer(o) for o in observers]
         wall0 = _time.perf_counter()
         model, plant, source, samples = self.model, self.plant, self.source, self.samples
         est, ctrl, alloc, rng = self.estimator, self.controller, self.allocator, self.rng
@@ -185,7 +196,7 @@ class Method:
         m = model.n_dof
         res = allocate_result(self.name, self.scenario.name, n, m, model.thrusters.n_inputs)
         res.config = {
-            "scenario": dict(self.scenario.table),
+            "scenario": recorded_table(self.scenario.table, self.components["planner"]),
             "components": dict(self.components),
             "seed": self.scenario.seed,
         }
@@ -364,6 +375,8 @@ def build_method(
     name = check_name("method", method_name(names["controller"], names["planner"],
                                             names["allocator"]))  # fmt: skip
     check_limits(scenario.table)  # checked before any work
+    if initial_state is not None:
+        initial_state = _initial_state(initial_state, scenario)
     if warm:
         _warm_up(scenario, planner, controller, allocator, estimator, initial_state)
     t0 = _time.perf_counter()
@@ -376,10 +389,7 @@ def build_method(
     if initial_state is None:
         xi0, zeta0 = model.initial_state()
     else:
-        xi0, zeta0 = (np.array(x, dtype=float) for x in initial_state)
-        for label, x in (("initial_state xi", xi0), ("initial_state zeta", zeta0)):
-            if x.shape != (model.n_dof,) or not np.isfinite(x).all():
-                raise ParameterError(label, f"expected {model.n_dof} finite values")
+        xi0, zeta0 = (x.copy() for x in initial_state)
     plant = _plant(model, scenario, rng, xi0, zeta0)
     source = _source(planner, model, scenario, xi0)
     samples = ReferenceSamples.of(source)
@@ -399,6 +409,42 @@ def build_method(
         name, scenario, names, model, plant, source, samples, est, ctrl, alloc, rng, z0,
         (xi0.copy(), np.array(zeta0, dtype=float)), build_time=_time.perf_counter() - t0,
     )  # fmt: skip
+
+
+def _initial_state(initial_state: object, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """``initial_state`` as (ξ0, ζ0), each (6+n,) finite, the joints within their limits.
+
+    Raises
+    ------
+    ParameterError
+        Field ``initial_state``: not a pair of 6+n numbers each, a non-finite
+        value, or a joint angle outside [lower, upper] of the parameter file.
+    """
+    joints = scenario.parameters.manipulator.joints
+    n_dof = 6 + len(joints)
+    expected = f"expected a pair (xi0, zeta0) of {n_dof} finite numbers each"
+    if not isinstance(initial_state, (tuple, list, np.ndarray)):
+        raise ParameterError("initial_state", f"{expected}, got {initial_state!r}"[:300])
+    if len(initial_state) != 2:
+        raise ParameterError("initial_state", f"{expected}, got {len(initial_state)} items")
+    pair = []
+    for label, x in zip(("xi0", "zeta0"), initial_state, strict=True):
+        try:
+            a = np.array(x, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"initial_state {label}", f"{expected}, got {x!r}"[:300]) from None
+        if a.shape != (n_dof,) or not np.isfinite(a).all():
+            raise ParameterError(f"initial_state {label}", f"expected {n_dof} finite values")
+        pair.append(a)
+    q = pair[0][6:]
+    for k, j in enumerate(joints):
+        if not j.lower <= q[k] <= j.upper:
+            raise ParameterError(
+                f"initial_state xi0[{6 + k}]",
+                f"joint {k + 1} must lie in [{math.degrees(j.lower):g}, "
+                f"{math.degrees(j.upper):g}] deg, got {math.degrees(q[k]):g} deg",
+            )
+    return pair[0], pair[1]
 
 
 def _plant(
