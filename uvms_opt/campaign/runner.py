@@ -323,9 +323,12 @@ def _jsonable(x: Any) -> Any:
 
 
 def _check_portable(scenario: Scenario) -> None:
-    """A campaign's runs are built from their scenario table alone (in other processes, and
-    by ``uvms-opt simulate`` of a run file): refuse objects given from Python, which it cannot
-    hold (docs/robustness.md, *Running one*)."""
+    """Refuse objects given from Python, which a scenario table cannot hold.
+
+    A campaign's runs are built from their scenario table alone (in other
+    processes, and by ``uvms-opt simulate`` of a run file; docs/robustness.md,
+    *Running one*).
+    """
     given = {
         "model": "its UVMS was given from Python (with_parameters): name a parameter file in "
         "the scenario's model key instead",
