@@ -239,6 +239,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="4 draws of 3 s, not saved")
     ap.add_argument("--save", action="store_true", help="write benchmarks/results/campaign.*")
     ap.add_argument(
+        "--fixed-of",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="also time the statistics and figures of this finished campaign (repeatable)",
+    )
+    ap.add_argument(
         "--overhead-only",
         action="store_true",
         help="only the in-process campaign's parts (not saved)",
@@ -288,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         " --quick"
         if args.quick
         else f" --draws {draws} --method {args.method} --scenario {args.scenario} --save"
+        + "".join(f" --fixed-of {f}" for f in args.fixed_of)
     )
     rec = {
         "command": cmd,
