@@ -12,6 +12,7 @@ import sys
 import cvxpy as cp
 import numpy as np
 import pytest
+import qpsolvers
 
 from uvms_opt.exceptions import ParameterError
 from uvms_opt.planning.trajopt import (
@@ -108,7 +109,9 @@ def test_every_backend_solves_the_same_subproblem():
     problem = planner.problem(duration=2.0)
     _, qp = problem.subproblem(planner.warm_start(problem), proximal=1e2)
     reference = solve_qp(qp, "clarabel").d
-    for backend in ("piqp", "proxqp"):
+    installed = [b for b in ("piqp", "proxqp") if b in qpsolvers.available_solvers]
+    assert installed, "neither piqp nor proxqp is installed (both are dependencies)"
+    for backend in installed:
         out = solve_qp(qp, backend)
         assert out.status in ("optimal", "inaccurate"), backend
         assert np.abs(out.d - reference).max() <= 1e-4 * max(1.0, np.abs(reference).max())

@@ -63,7 +63,7 @@ _HINTS = {
     "proxqp": "pip install proxsuite",
     "quadprog": "pip install 'uvms-opt[backends]' (quadprog, GPL-2+)",
     "clarabel": "pip install 'uvms-opt[backends]'",
-    "piqp": "pip install 'uvms-opt[backends]'",
+    "piqp": "pip install piqp",
     "highs": "pip install 'uvms-opt[backends]'",
 }
 
