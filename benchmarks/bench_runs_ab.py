@@ -29,8 +29,6 @@ import importlib
 import json
 import math
 import platform
-import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,45 +37,14 @@ from typing import Any
 
 import numpy as np
 
-import uvms_opt
 from uvms_opt.bench import pin_to_one_core
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_ab import version
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("proposed_c1", "hinf_ekf_c1", "proposed_c2", "idc_c1", "proposed_hqp_qp")
 TIMINGS = ("compute_us_median", "compute_us_max", "wall_s")
-
-
-def version(rev: str | None, name: str, workdir: Path) -> Any:
-    """The package at git revision ``rev`` (None: the working tree) imported as ``name``.
-
-    A copy already in ``workdir`` is kept (its numba cache with it): a revision's
-    when it is that revision, the working tree's updated file by file, so that
-    only the changed files' kernels compile again.
-    """
-    dest = workdir / name
-    marker = workdir / f"{name}.rev"
-    if rev is None:
-        shutil.copytree(Path(uvms_opt.__file__).parent, dest, dirs_exist_ok=True,
-                        ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
-    else:
-        commit = subprocess.run(["git", "rev-parse", rev], cwd=ROOT, check=True,
-                                capture_output=True, text=True).stdout.strip()  # fmt: skip
-        if not (dest.exists() and marker.exists() and marker.read_text() == commit):
-            if dest.exists():
-                shutil.rmtree(dest)
-            tree = workdir / f"{name}.src"
-            if tree.exists():
-                shutil.rmtree(tree)
-            tree.mkdir(parents=True)
-            archive = subprocess.run(["git", "archive", commit, "uvms_opt"], cwd=ROOT,
-                                     check=True, capture_output=True).stdout  # fmt: skip
-            subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
-            (tree / "uvms_opt").rename(dest)
-            shutil.rmtree(tree)
-            marker.write_text(commit)
-    if str(workdir) not in sys.path:
-        sys.path.insert(0, str(workdir))
-    return importlib.import_module(name)
 
 
 def same_metrics(a: dict[str, Any], b: dict[str, Any]) -> bool:
