@@ -20,7 +20,9 @@ interval k. Constraints, every row scaled to be dimensionless:
 - at every point, linear: the joints inside their limits less a margin, |θ| ≤
   the pitch limit;
 - equalities: ξ(0) = ξ0, ξ̇(0) = 0 (the plant starts at rest), the roll φ held at φ0 (every roll
-  control point: the roll is not actuated, B⁺ drops its torque).
+  control point: the roll is not actuated, B⁺ drops its torque). A window of the receding
+  horizon (:mod:`.receding`) starts at ``start_time`` on the trajectory with ξ̇(0) and ξ̈(0)
+  given and predicts the effort with a disturbance wrench δ: F = B⁺(M*ζ̇ + n* − δ).
 
 :meth:`TrajoptProblem.subproblem` linearizes them at x into the sparse QP of
 one SQP iteration (:class:`QPSubproblem`): Gauss–Newton Hessian ``2 JᵀJ``
@@ -121,6 +123,16 @@ class Evaluation:
         return float(np.sum(self.effort**2, axis=1) @ self.weights)
 
 
+def _state_vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
+    """``value`` as a finite (size,) array (a copy)."""
+    out = np.asarray(value, dtype=float)
+    if out.shape != (size,) or not np.all(np.isfinite(out)):
+        from ...exceptions import ParameterError
+
+        raise ParameterError(name, f"expected {size} finite numbers, got shape {out.shape}")
+    return out.copy()
+
+
 class TrajoptProblem:
     """The whole-path problem on one trajectory (module docstring).
 
@@ -139,6 +151,17 @@ class TrajoptProblem:
         Horizon T [s].
     coordination
         The coordination task (39) whose η_sd(t) the soft term follows, or None.
+    start_time
+        The trajectory's time [s] at the problem's t = 0 (a window of the
+        receding horizon starts there; η_sd keeps the trajectory's origin).
+    initial_rate
+        ξ̇(0) (6+n,) the spline starts with; default zeros (the plant at rest).
+    initial_acceleration
+        ξ̈(0) (6+n,) as a further equality, or None (free: the offline problem).
+    disturbance
+        A constant generalized wrench δ (6+n,) [N, N·m] the effort is
+        predicted with, F = B⁺(M*ζ̇ + n* − δ) (docs/model.md §9: δ = M*ζ̇ + n* −
+        τ); default zeros.
     """
 
     def __init__(
@@ -149,6 +172,11 @@ class TrajoptProblem:
         xi0: np.ndarray,
         duration: float,
         coordination: CoordinationTask | None = None,
+        *,
+        start_time: float = 0.0,
+        initial_rate: np.ndarray | None = None,
+        initial_acceleration: np.ndarray | None = None,
+        disturbance: np.ndarray | None = None,
     ) -> None:
         self.model = model
         self.trajectory = trajectory
@@ -156,6 +184,13 @@ class TrajoptProblem:
         self.xi0 = np.asarray(xi0, dtype=float).copy()
         m = self.xi0.shape[0]
         self.size = m
+        self.start_time = float(start_time)
+        self.xi_dot0 = _state_vector("initial_rate", np.zeros(m) if initial_rate is None
+                                     else initial_rate, m)  # fmt: skip
+        self.xi_ddot0 = (None if initial_acceleration is None
+                         else _state_vector("initial_acceleration", initial_acceleration, m))
+        self.disturbance = _state_vector("disturbance", np.zeros(m) if disturbance is None
+                                         else disturbance, m)  # fmt: skip
         self.spline = CubicBSpline.with_spacing(duration, settings.knot_spacing, m)
         sl = self.spline
         K, h = sl.n_intervals, sl.h
@@ -170,7 +205,7 @@ class TrajoptProblem:
         _, self._w1 = sl.weights(self.times, 1)
         _, self._w2 = sl.weights(self.times, 2)
         self._idx = self._k[:, None] + np.arange(4)
-        ref = trajectory.evaluate_many(self.times)
+        ref = trajectory.evaluate_many(self.start_time + self.times)
         self.ref_position = np.asarray(ref.position)
         self.ref_rotation = np.ascontiguousarray(ref.rotation)
         if coordination is not None:
@@ -180,6 +215,8 @@ class TrajoptProblem:
             self.eta_sd = None
         self._dyn = dynamics_arrays(model)
         self._b_pinv = np.ascontiguousarray(model.thrusters.B_pinv)
+        # F = B⁺(τ − δ): the constant disturbance wrench's share of the effort
+        self._disturbance_effort = self._b_pinv @ self.disturbance
         scaling = actuator_scaling(model)
         self.f_scale = scaling.half
         mu = settings.actuator_margin
@@ -273,7 +310,10 @@ class TrajoptProblem:
         sl, m = self.spline, self.size
         keep = np.array([c for c in range(m) if c != _ROLL])
         blocks, rhs = [], []
-        for t, order, value in ((0.0, 0, self.xi0), (0.0, 1, np.zeros(m))):
+        start = [(0.0, 0, self.xi0), (0.0, 1, self.xi_dot0)]
+        if self.xi_ddot0 is not None:
+            start.append((0.0, 2, self.xi_ddot0))
+        for t, order, value in start:
             mat = sl.matrix(np.array([t]), order)
             blocks.append(mat[keep])
             rhs.append(value[keep])
@@ -364,6 +404,7 @@ class TrajoptProblem:
         """The problem's values at x (no derivatives)."""
         xi, xd, xdd = self._kinematics(x)
         f, z, zd = point_values(xi, xd, xdd, self._b_pinv, *self._dyn)
+        f = f - self._disturbance_effort
         e, _ = self._ee(xi, False)
         return self._evaluation(x, xi, xd, xdd, f, z, zd, e)
 
@@ -409,6 +450,7 @@ class TrajoptProblem:
         rho = s.proximal_weight if proximal is None else float(proximal)
         xi, xd, xdd = self._kinematics(x)
         f, z, zd, df, dz, dzd = point_values_and_jacobians(xi, xd, xdd, self._b_pinv, *self._dyn)
+        f = f - self._disturbance_effort
         e, jee = self._ee(xi, True)
         assert jee is not None
         ev = self._evaluation(x, xi, xd, xdd, f, z, zd, e)
