@@ -28,8 +28,15 @@ Every family gets the same budget and the same rules:
   within-bounds fraction wins, then the criterion (reported as a finding).
 * **Edges.** While the chosen setting lies at the lowest or highest level of a
   numeric axis (one that has an effect in it), the setting one level further out
-  on that axis is run on all n2 draws (counted in the budget; a level the
-  scenario's schema refuses is not run), at most ``--max-rounds`` rounds.
+  on that axis is run on all n2 draws (counted in the budget), at most
+  ``--max-rounds`` rounds. An axis is not extended further when the scenario's
+  schema refuses the next level, or when it is on a *plateau*: the setting one
+  level inward on that axis (the other levels the same) ran on the n2 draws,
+  both qualify, and the step from it to the chosen one changed the criterion by
+  less than ``--plateau`` (relative, default 0.1 %; 0 turns it off) — the
+  criterion then levels off toward a limit beyond the edge, and further steps
+  cannot change it by anything the training resolves. Every edge that remains
+  is recorded with its reason (``chosen.<family>.edge_stops``).
 
 Writes ``<data>/<scenario>.json`` (every setting's training summary, the chosen
 settings, seeds and budget) and the settings files of the evaluation campaigns
@@ -63,6 +70,7 @@ STAGE_DRAWS = (10, 30)  # default: draws 0..9 for every setting; 0..29 for the b
 KEEP = 1 / 3
 QUALIFY = 0.95
 MAX_ROUNDS = 3
+PLATEAU = 1e-3  # relative change of the criterion below which an edge is not extended
 DESIGN_SEED = 16
 TRAINING_SEED = 101
 EVALUATION_SEEDS = {"line": 1, "circle": 2, "tight": 3, "fault": 4}
@@ -228,14 +236,16 @@ class Tuner:
         workers: int,
         stage_draws: tuple[int, int] = STAGE_DRAWS,
         max_rounds: int = MAX_ROUNDS,
+        plateau: float = PLATEAU,
     ) -> None:
         self.name, self.seed, self.out = scenario, seed, out
-        self.stage_draws, self.max_rounds = stage_draws, max_rounds
+        self.stage_draws, self.max_rounds, self.plateau = stage_draws, max_rounds, plateau
         self.sc = load(scenario)
         self.ex = LocalExecutor(workers)
         self.settings: dict[str, dict[str, Any]] = {}  # label → record
         self.refused: list[dict[str, Any]] = []  # extensions the schema refuses
-        self.n_runs = 0
+        self.plateaus: dict[str, dict[str, dict[str, Any]]] = {}  # family → axis → evidence
+        self.n_runs = 0  # runs done by this call (the others found finished in ``out``)
         self.wall = 0.0
 
     def add(self, family: str, tag: str, levels: dict[str, int], stage: str) -> str | None:
@@ -287,6 +297,33 @@ class Tuner:
                 flush=True,
             )
 
+    def plateau_step(
+        self, family: str, chosen: dict[str, Any], axis: Axis, step: int
+    ) -> dict[str, Any] | None:
+        """The evidence that ``axis`` is on a plateau at ``chosen``'s edge, else None.
+
+        The inner neighbour (one level back toward the grid, the other levels
+        the same) must have been run on the stage-2 draws, both qualified, and
+        the step from it to ``chosen`` must change the criterion by less than
+        :attr:`plateau` (relative).
+        """
+        inner = {**chosen["levels"], axis.name: chosen["levels"][axis.name] - step}
+        n2 = self.stage_draws[1]
+        for label, s in self.settings.items():
+            t = s.get("training", {})
+            if s["family"] != family or s["levels"] != inner or t.get("n") != n2:
+                continue
+            c = chosen["training"]
+            if not (t["qualified"] and c["qualified"]) or not math.isfinite(t["criterion"]):
+                return None
+            change = (c["criterion"] - t["criterion"]) / t["criterion"]
+            if abs(change) >= self.plateau:
+                return None
+            return {"inner": label, "inner_value": s["values"][axis.name],
+                    "inner_criterion": t["criterion"], "criterion": c["criterion"],
+                    "relative_change": change, "tolerance": self.plateau}  # fmt: skip
+        return None
+
     def best(self, family: str, n_draws: int) -> str:
         """The family's best setting among those run on ``n_draws`` draws."""
         cands = [
@@ -333,6 +370,13 @@ class Tuner:
                     for step, edge in ((-1, min(used)), (1, max(used))):
                         if lv != edge:
                             continue
+                        flat = self.plateau_step(family, chosen, a, step)
+                        if flat is not None:
+                            self.plateaus.setdefault(family, {})[a.name] = flat
+                            print(f"# {family}: {a.name} on a plateau at {chosen['values'][a.name]}"
+                                  f" ({100 * flat['relative_change']:+.3f} % from "
+                                  f"{flat['inner_value']}): not extended", flush=True)  # fmt: skip
+                            continue
                         levels = {**chosen["levels"], a.name: lv + step}
                         if tuple(levels.items()) in seen:
                             continue
@@ -366,7 +410,8 @@ class Tuner:
                 "edge_rounds": rounds[f],
                 "runs": sum(s["training"]["n"] for s in fam if "training" in s),
             }
-        on_edge = {}
+        on_edge: dict[str, list[str]] = {}
+        stops: dict[str, list[dict[str, Any]]] = {}
         for f, label in chosen.items():
             s, axes = self.settings[label], FAMILIES[f][2]
             fam = [x for x in self.settings.values() if x["family"] == f]
@@ -378,11 +423,24 @@ class Tuner:
                 and s["levels"][a.name]
                 in (min(x["levels"][a.name] for x in fam), max(x["levels"][a.name] for x in fam))
             ]
+            stops[f] = []
+            for name in on_edge[f]:
+                flat = self.plateaus.get(f, {}).get(name)
+                refused = [r for r in self.refused if r["label"].startswith(FAMILIES[f][0] + "@")
+                           and all(r["values"][k] == v for k, v in s["values"].items()
+                                   if k != name)]  # fmt: skip
+                if flat is not None and flat["criterion"] == s["training"]["criterion"]:
+                    why = {"reason": "plateau", **flat}
+                elif refused:
+                    why = {"reason": "refused by the schema", "detail": refused[-1]["reason"]}
+                else:
+                    why = {"reason": f"--max-rounds {self.max_rounds} reached"}
+                stops[f].append({"axis": name, "value": s["values"][name], **why})
         return {
             "scenario": self.name,
             "command": f"python analysis/tune_methods.py --scenario {self.name} --seed {self.seed} "
             f"--stage-draws {self.stage_draws[0]},{self.stage_draws[1]} "
-            f"--max-rounds {self.max_rounds}",
+            f"--max-rounds {self.max_rounds} --plateau {self.plateau:g}",
             "training": {
                 "seed": self.seed,
                 "vary": {},
@@ -396,7 +454,9 @@ class Tuner:
                 "criterion": "median of iae_pos + 1 m * iae_ori over the training runs",
                 "no_qualified": "the highest within-bounds fraction, then the criterion",
                 "edges": f"one level outward on a numeric axis at its edge, <= {self.max_rounds} "
-                "rounds, on all stage-2 draws",
+                "rounds, on all stage-2 draws; not past a level the schema refuses, nor past a "
+                f"plateau (the last step outward changed the criterion by < {self.plateau:g}, "
+                "relative)",
             },
             "n_settings": N_SETTINGS,
             "design_seed": DESIGN_SEED,
@@ -416,8 +476,9 @@ class Tuner:
             },
             "budget": budget,
             "refused_extensions": self.refused,
-            "runs": self.n_runs,
-            "wall_s": self.wall,
+            "runs": sum(b["runs"] for b in budget.values()),
+            "runs_done_now": self.n_runs,
+            "wall_s_now": self.wall,
             "chosen": {
                 f: {
                     "label": label,
@@ -431,6 +492,7 @@ class Tuner:
                         if s["family"] == f and "training" in s
                     ),
                     "on_edge_after_extension": on_edge[f],
+                    "edge_stops": stops[f],
                 }
                 for f, label in chosen.items()
             },
@@ -494,6 +556,12 @@ def main() -> int:
         help="draws of stage 1 and of stage 2, e.g. 10,30",
     )
     parser.add_argument("--max-rounds", type=int, default=MAX_ROUNDS, help="edge rounds at most")
+    parser.add_argument(
+        "--plateau",
+        type=float,
+        default=PLATEAU,
+        help="relative change of the criterion under which an edge is not extended (0: never)",
+    )
     args = parser.parse_args()
     if args.report:
         from uvms_opt.io import read_json
@@ -502,12 +570,20 @@ def main() -> int:
         return 0
     if args.seed in EVALUATION_SEEDS.values():
         parser.error(f"--seed {args.seed} is an evaluation seed {EVALUATION_SEEDS}")
+    if not (math.isfinite(args.plateau) and 0.0 <= args.plateau < 1.0):
+        parser.error(f"--plateau must be in [0, 1), got {args.plateau}")
     stages = tuple(int(x) for x in args.stage_draws.split(","))
     if len(stages) != 2 or not 1 <= stages[0] <= stages[1]:
         parser.error(f"--stage-draws needs 1 <= n1 <= n2, got {args.stage_draws}")
     out = Path(args.campaigns) / f"tune_{args.scenario}"
     tuner = Tuner(
-        args.scenario, args.seed, out, args.workers, (stages[0], stages[1]), args.max_rounds
+        args.scenario,
+        args.seed,
+        out,
+        args.workers,
+        (stages[0], stages[1]),
+        args.max_rounds,
+        args.plateau,
     )
     try:
         record = tuner.tune()
@@ -519,7 +595,8 @@ def main() -> int:
         atomic_write_json(data / f"{args.scenario}_{name}.json", s)
     print(
         f"# wrote {data}/{args.scenario}.json, {args.scenario}_eval.json, "
-        f"{args.scenario}_qp.json; {record['runs']} runs in {record['wall_s']:.0f} s"
+        f"{args.scenario}_qp.json; {record['runs']} training runs, {record['runs_done_now']} "
+        f"of them run now in {record['wall_s_now']:.0f} s"
     )
     return 0
 
