@@ -9,8 +9,8 @@ period Δt it forms the task targets from the forward kinematics of ξ_d, resolv
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 import numpy as np
 from numba import njit
@@ -32,6 +32,9 @@ from .tasks import (
 )
 from .trajectories import Trajectory
 
+if TYPE_CHECKING:  # the module imports the planner: imported when used
+    from .trajopt.clearance import HullClearance
+
 __all__ = [
     "ClosedLoopPlanner",
     "KinematicPlanner",
@@ -39,6 +42,7 @@ __all__ = [
     "PlannerTasks",
     "build_planner",
     "build_tasks",
+    "check_hull_clearance",
     "integrate_configuration",
 ]
 
@@ -90,6 +94,9 @@ class Plan:
         status of a run".
     message
         What degraded it (with counts) or why it diverged, or empty.
+    clearance
+        The hull clearance of each link and of the payload at every sample,
+        checked against a margin (:func:`check_hull_clearance`), or None.
     """
 
     variant: str
@@ -104,6 +111,7 @@ class Plan:
     alpha: np.ndarray
     status: str = "ok"
     message: str = ""
+    clearance: HullClearance | None = None
 
     @property
     def ok(self) -> bool:
@@ -118,8 +126,8 @@ class Plan:
         }
 
     def summary(self) -> dict[str, Any]:
-        """Scalar metrics of the plan (JSON-ready)."""
-        return {
+        """Scalar metrics of the plan (JSON-ready); ``hull_clearance`` if it was checked."""
+        out = {
             "variant": self.variant,
             "status": self.status,
             "message": self.message,
@@ -133,6 +141,9 @@ class Plan:
                 np.degrees(self.xi[:, 6:].max(axis=0)).tolist(),
             ],
         }
+        if self.clearance is not None:
+            out["hull_clearance"] = self.clearance.record()
+        return out
 
     def columns(self) -> dict[str, np.ndarray]:
         """The plan as named columns (time, every ξ_d, ζ_d, ζ̇_d coordinate, errors)."""
@@ -153,6 +164,30 @@ class Plan:
         cols["e_ori"] = self.error_orientation
         cols["alpha"] = self.alpha
         return cols
+
+
+PlanT = TypeVar("PlanT", bound=Plan)
+
+
+def check_hull_clearance(plan: PlanT, model: UVMSModel, margin: float | None = None) -> PlanT:
+    """``plan`` with its hull clearance (:mod:`.trajopt.clearance`) and the status it implies.
+
+    A plan with a body inside the hull, or a link 2 … n or the payload
+    closer to it than ``margin`` [m] (default
+    :data:`~.trajopt.clearance.DEFAULT_CLEARANCE_MARGIN`), is ``degraded``
+    (a diverged plan stays diverged), the message naming each such body, its
+    least clearance and when; the samples are unchanged.
+    """
+    from .trajopt.clearance import DEFAULT_CLEARANCE_MARGIN, hull_clearance
+
+    margin = DEFAULT_CLEARANCE_MARGIN if margin is None else margin
+    clearance = hull_clearance(model, plan.xi, margin, plan.time)
+    status, message = plan.status, plan.message
+    bad = clearance.violations()
+    if bad:
+        status = "degraded" if status == "ok" else status
+        message = "; ".join([*([message] if message else []), "hull clearance: " + ", ".join(bad)])
+    return replace(plan, clearance=clearance, status=status, message=message)
 
 
 class KinematicPlanner(ABC):
@@ -178,7 +213,15 @@ class KinematicPlanner(ABC):
         The roll the plan places the vehicle at (:class:`~.roll.StaticRoll`:
         the restoring moment's equilibrium), or None to hold the roll at its
         initial value (docs/model.md §8).
+
+    Attributes
+    ----------
+    clearance_margin
+        The margin [m] :meth:`run` checks the plan's hull clearance against
+        (:func:`check_hull_clearance`; None: the default).
     """
+
+    clearance_margin: float | None = None
 
     def __init__(
         self,
@@ -215,7 +258,11 @@ class KinematicPlanner(ABC):
         return self.primary.trajectory
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> Plan:
-        """Plan from ξ_d(0) = ``xi0`` (default: the model's initial state) over ``duration``."""
+        """Plan from ξ_d(0) = ``xi0`` (default: the model's initial state) over ``duration``.
+
+        The plan carries its hull clearance, checked against :attr:`clearance_margin`
+        (:func:`check_hull_clearance`: a plan within it is ``degraded``).
+        """
         xi = (self.model.initial_state()[0] if xi0 is None else np.asarray(xi0, float)).copy()
         T = self.trajectory.duration if duration is None else float(duration)
         steps = round(T / self.dt)
@@ -257,13 +304,14 @@ class KinematicPlanner(ABC):
         zeta_dot = (
             np.gradient(zetas[sl], time[sl], axis=0) if last > 1 else np.zeros_like(zetas[sl])
         )
-        return Plan(
+        plan = Plan(
             variant=self.variant,
             time=time[sl], xi=xis[sl], zeta=zetas[sl], zeta_dot=zeta_dot,
             ee_position=p_e[sl], ee_reference=p_ref[sl],
             error_position=e_pos[sl], error_orientation=e_ori[sl], alpha=alpha[sl],
             status=status, message=message,
         )  # fmt: skip
+        return check_hull_clearance(plan, self.model, self.clearance_margin)
 
 
 class ClosedLoopPlanner(KinematicPlanner):

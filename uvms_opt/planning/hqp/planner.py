@@ -336,8 +336,9 @@ class HierarchicalPlanner(KinematicPlanner):
         counts = hqp.step_counts()
         parts = [f"{counts[f'n_{w}']} of {counts['n_steps']} HQP steps {w}"
                  for w in ("relaxed", "infeasible", "failed") if counts[f"n_{w}"]]  # fmt: skip
-        if plan.status == "ok" and parts:
-            return replace(hqp, status="degraded", message="; ".join(parts))
+        if plan.status != "diverged" and parts:  # a clearance message kept after the counts
+            message = "; ".join([*parts, *([plan.message] if plan.message else [])])
+            return replace(hqp, status="degraded", message=message)
         return hqp
 
     # ------------------------------------------------------------------ energy helpers

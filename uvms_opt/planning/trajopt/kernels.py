@@ -25,12 +25,14 @@ __all__ = [
     "DynamicsArrays",
     "dynamics_arrays",
     "ee_curvature",
+    "point_hessians",
     "point_values",
     "point_values_and_jacobians",
 ]
 
 _EPS_TIME = 1e-6  # [s]: the central difference of J_ξ along ξ̇
 _EPS = 1e-6  # the central difference of the Jacobians (m, rad, per s, per s²)
+_EPS_HESSIAN = 1e-4  # the second differences of the Hessians (m, rad, per s, per s²)
 
 
 class DynamicsArrays(NamedTuple):
@@ -177,6 +179,135 @@ def point_values_and_jacobians(
                 dz[i, :, col] = (zp - zm) / (2.0 * _EPS)
                 dzd[i, :, col] = (zdp - zdm) / (2.0 * _EPS)
     return f, z, zd, df, dz, dzd
+
+
+@njit(cache=True)
+def _weighted(
+    y: np.ndarray,
+    c: np.ndarray,
+    b_pinv: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> float:
+    """cᵀ[F; ζ; ζ̇] at y = [ξ, ξ̇, ξ̈] (3, 6+n)."""
+    f, z, zd = _one(
+        y[0], y[1], y[2], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+    r, m = f.size, z.size
+    return float(c[:r] @ f + c[r : r + m] @ z + c[r + m :] @ zd)
+
+
+@njit(cache=True)
+def point_hessians(
+    xi: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    weights: np.ndarray,
+    b_pinv: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> np.ndarray:
+    """∇² of cᵢᵀ[Fᵢ; ζᵢ; ζ̇ᵢ] with respect to [ξ, ξ̇, ξ̈] at each point (n_p, 3(6+n), 3(6+n)).
+
+    ``weights`` c (n_p, (5+n) + 2(6+n)). Forward second differences of step
+    :data:`_EPS_HESSIAN` (one evaluation per pair of coordinates) on the
+    blocks that are not zero by the structure of (2)–(3): the vehicle's
+    position enters none of F, ζ, ζ̇ (still water, depth-independent
+    restoring forces), and ξ̈ enters them linearly with a coefficient of ξ
+    alone (ζ̇ = J_ξ ξ̈ + J̇_ξ ξ̇, τ = M* ζ̇ + n*), so the ξ̈ rows are non-zero
+    only against ξ.
+    """
+    n_p, m = xi.shape
+    h = _EPS_HESSIAN
+    # coordinates (group, index): ξ[3:], ξ̇, ξ̈
+    n_c = (m - 3) + 2 * m
+    grp = np.empty(n_c, dtype=np.int64)
+    idx = np.empty(n_c, dtype=np.int64)
+    k = 0
+    for g in range(3):
+        for j in range(3 if g == 0 else 0, m):
+            grp[k], idx[k] = g, j
+            k += 1
+    out = np.zeros((n_p, 3 * m, 3 * m))
+    single = np.empty(n_c)
+    for i in range(n_p):
+        c = weights[i]
+        if not np.any(c != 0.0):
+            continue
+        base = np.empty((3, m))
+        base[0], base[1], base[2] = xi[i], xd[i], xdd[i]
+        s0 = _weighted(base, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+                       restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+        for a in range(n_c):
+            y = base.copy()
+            y[grp[a], idx[a]] += h
+            single[a] = _weighted(y, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+                                  restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+        for a in range(n_c):
+            for b in range(a, n_c):
+                ga, gb = grp[a], grp[b]
+                if gb == 2 and ga != 0:  # ξ̈ against ξ̇ or ξ̈: zero
+                    continue
+                y = base.copy()
+                y[ga, idx[a]] += h
+                y[gb, idx[b]] += h
+                sab = _weighted(y, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+                                restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+                v = (sab - single[a] - single[b] + s0) / (h * h)
+                ra, rb = ga * m + idx[a], gb * m + idx[b]
+                out[i, ra, rb] = v
+                out[i, rb, ra] = v
+    return out
+
+
+@njit(cache=True)
+def ee_hessians(
+    xi: np.ndarray,
+    lam: np.ndarray,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+) -> np.ndarray:
+    """Σ_a λ_ia ∇²e_a at each point (n_p, 6+n, 6+n), central differences of J J_ξ, symmetric.
+
+    :func:`ee_curvature` without the projection on the PSD cone. ``lam`` (n_p, 6).
+    """
+    n_p, m = xi.shape
+    out = np.zeros((n_p, m, m))
+    eps = 1e-6
+    for i in range(n_p):
+        if not np.any(lam[i] != 0.0):
+            continue
+        H = np.empty((m, m))
+        for j in range(m):
+            xp = xi[i].copy()
+            xm = xi[i].copy()
+            xp[j] += eps
+            xm[j] -= eps
+            jp = _ee_state_jacobian(xp, mount_rotation, mount_position, dh)
+            jm = _ee_state_jacobian(xm, mount_rotation, mount_position, dh)
+            H[j] = lam[i] @ ((jp - jm) / (2.0 * eps))
+        out[i] = 0.5 * (H + H.T)
+    return out
 
 
 @njit(cache=True)

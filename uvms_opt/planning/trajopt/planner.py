@@ -19,7 +19,7 @@ import scipy.sparse.linalg as spla
 
 from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
-from ..planner import KinematicPlanner, Plan, build_planner, build_tasks
+from ..planner import KinematicPlanner, Plan, build_planner, build_tasks, check_hull_clearance
 from ..tasks import Configuration
 from .clearance import hull_clearance
 from .kernels import dynamics_arrays, point_values
@@ -58,8 +58,8 @@ class TrajoptPlan(Plan):
         (mass [kg], net weight [N]) the plan's dynamics carry.
     hull_clearance, warm_start_clearance
         The least clearance of each link and of the payload from the hull
-        over the plan and over its c1 warm start [m] (:mod:`.clearance`: a
-        check, not a constraint of the problem).
+        over the plan and over its c1 warm start [m] (:mod:`.clearance`; the
+        plan's full record in :attr:`~..planner.Plan.clearance`).
     """
 
     sqp_status: str = ""
@@ -160,7 +160,8 @@ class TrajoptPlanner(KinematicPlanner):
         spline's value matrix), solved through its sparse KKT system.
         """
         c1 = self._warm.run(problem.xi0, problem.spline.duration)
-        self._warm_clearance = hull_clearance(self.model, c1.xi).summary()
+        self._warm_clearance = hull_clearance(self.model, c1.xi,
+                                              self.settings.clearance_margin).summary()
         S = problem.spline.matrix(c1.time, 0)
         A, b = problem.equalities
         n = S.shape[1]
@@ -214,7 +215,7 @@ class TrajoptPlanner(KinematicPlanner):
                        f"{1e3 * s.sample_position_limit:g} mm, "
                        f"{s.sample_orientation_limit_deg:g} deg): a finer knot_spacing"
                        )  # fmt: skip
-        return TrajoptPlan(
+        plan = TrajoptPlan(
             variant="trajopt", time=t, xi=xi, zeta=zeta, zeta_dot=zeta_dot,
             ee_position=p_e, ee_reference=p_ref, error_position=e_pos,
             error_orientation=e_ori, alpha=np.ones(n), status=status, message=message,
@@ -223,9 +224,12 @@ class TrajoptPlanner(KinematicPlanner):
             warm_start_energy=warm_energy,
             collocation_energy=result.evaluation.predicted_energy,
             planning_time=time.perf_counter() - t0, declared_payload=self.payload,
-            hull_clearance=hull_clearance(self.model, xi).summary(),
             warm_start_clearance=dict(getattr(self, "_warm_clearance", {})),
         )  # fmt: skip
+        # between the points the sampled plan may come closer than the margin: degraded
+        plan = check_hull_clearance(plan, self.model, s.clearance_margin)
+        assert plan.clearance is not None
+        return replace(plan, hull_clearance=plan.clearance.summary())
 
 
 def build_trajopt_planner(

@@ -19,6 +19,9 @@ interval k. Constraints, every row scaled to be dimensionless:
   ζ/v_max and ζ̇/a_max within ±1;
 - at every point, linear: the joints inside their limits less a margin, |θ| ≤
   the pitch limit;
+- at every point, nonlinear: links 2 … n and the payload clear of the hull by
+  ``clearance_margin`` (:mod:`.clearance`: each row the excess over it, ≥ 0,
+  in units of :data:`CLEARANCE_SCALE`);
 - equalities: ξ(0) = ξ0, ξ̇(0) = 0 (the plant starts at rest), the roll φ held at φ0 (every roll
   control point: the roll is not actuated, B⁺ drops its torque). A window of the receding
   horizon (:mod:`.receding`) starts at ``start_time`` on the trajectory with ξ̇(0) and ξ̈(0)
@@ -41,13 +44,25 @@ from ...model.uvms import UVMSModel
 from ..tasks.coordination import CoordinationTask
 from ..tasks.step import actuator_scaling
 from ..trajectories import Trajectory
-from .kernels import dynamics_arrays, ee_curvature, point_values, point_values_and_jacobians
+from .clearance import HullGeometry, clearance_rows
+from .kernels import (
+    dynamics_arrays,
+    ee_curvature,
+    ee_hessians,
+    point_hessians,
+    point_values,
+    point_values_and_jacobians,
+)
 from .settings import TrajoptSettings
 from .spline import CubicBSpline
 from .subproblem import QPSubproblem
 
-__all__ = ["Evaluation", "QPSubproblem", "RowBlock", "TrajoptProblem"]
+__all__ = ["CLEARANCE_SCALE", "Evaluation", "QPSubproblem", "RowBlock", "TrajoptProblem"]
 
+CLEARANCE_SCALE = 0.1
+"""[m] per unit of a clearance row (the feasibility tolerance is in these units)."""
+
+HESSIAN = "exact"
 _ETA_S = np.array([3, 4, 5, 6, 7])  # η_s = [φ, θ, ψ, q1, q2] in ξ
 _PITCH = 4
 _ROLL = 3
@@ -241,6 +256,8 @@ class TrajoptProblem:
         from ...model.coordinates import velocity_names
 
         vel = velocity_names(m - 6)
+        self.hull = HullGeometry.of(model)
+        bodies = tuple(b for b, c in zip(self.hull.bodies, self.hull.constrained, strict=True) if c)
         self.blocks = (
             RowBlock("end-effector", ("x", "y", "z", "roll", "pitch", "yaw")),
             RowBlock("effort", tuple(inputs)),
@@ -248,16 +265,22 @@ class TrajoptProblem:
             RowBlock("acceleration", tuple(vel)),
             RowBlock("joint", tuple(f"q{j + 1}" for j in range(m - 6))),
             RowBlock("pitch", ("theta",)),
+            RowBlock("clearance", bodies),
         )
+        # a clearance is at most the arm's reach from {B}'s origin: a bound never active
+        reach = float(np.linalg.norm(self.hull.mount_position) + self.hull.link_length.sum()
+                      + np.abs(self.hull.dh[0, 1:]).sum())  # fmt: skip
         # bounds of the scaled rows per point: [ee (6), effort (5+n), ζ (m), ζ̇ (m)] nonlinear,
-        # [q (n), θ (1)] linear
+        # [q (n), θ (1)] linear, then the clearances (nonlinear)
         lo = np.r_[-np.ones(6), scaling.mid - (1.0 - mu), -np.ones(2 * m)]
         hi = np.r_[np.ones(6), scaling.mid + (1.0 - mu), np.ones(2 * m)]
         q_lo = np.array([j.lower + margin for j in joints])
         q_hi = np.array([j.upper - margin for j in joints])
         pitch = np.radians(settings.pitch_limit_deg)
-        lo = np.r_[lo, q_lo, -pitch]
-        hi = np.r_[hi, q_hi, pitch]
+        lo = np.r_[lo, q_lo, -pitch, np.zeros(len(bodies))]
+        hi = np.r_[hi, q_hi, pitch, np.full(len(bodies), reach)]
+        lo[-len(bodies):] /= CLEARANCE_SCALE
+        hi[-len(bodies):] /= CLEARANCE_SCALE
         self.n_nonlinear = 6 + n_in + 2 * m
         self.rows_per_point = lo.size
         self.lower = np.tile(lo, self.n_points)
@@ -400,6 +423,61 @@ class TrajoptProblem:
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
         )
 
+    def _lagrangian_hessian(
+        self,
+        xi: np.ndarray,
+        xd: np.ndarray,
+        xdd: np.ndarray,
+        f: np.ndarray,
+        df: np.ndarray,
+        multipliers: np.ndarray | None,
+    ) -> sp.csr_matrix:
+        """The nonlinear terms' share of the Lagrangian's Hessian, convexified (n_x, n_x).
+
+        Per point i, with y_i = [ξ, ξ̇, ξ̈]_i (3(6+n),) and λ the previous QP's
+        multipliers (zero if None):
+
+            B_i = 2 w_E w_i (∂F/∂y)ᵀ(∂F/∂y) + ∇²_y cᵢᵀ[F; ζ; ζ̇] + ∇²_ξ Σ_a λ^E_a e_a/tol_a,
+            c_i = [2 w_E w_i F_i + λ^F/F_s, λ^ζ/v_max, λ^ζ̇/a_max]
+
+        (the energy's Gauss–Newton term, the second-order terms of the energy and
+        of the effort, velocity and acceleration rows, the end-effector rows'),
+        projected on the PSD cone (its negative eigenvalues set to zero) and
+        spread over the point's four control points by the spline's weights.
+        """
+        s = self.settings
+        m, n_p = self.size, self.n_points
+        r = f.shape[1]
+        if multipliers is None:
+            lam = np.zeros((n_p, self.rows_per_point))
+        else:
+            lam = multipliers.reshape(n_p, self.rows_per_point)
+        ew = s.energy_weight * self.weights
+        c = np.concatenate(
+            [2.0 * ew[:, None] * f + lam[:, 6 : 6 + r] / self.f_scale,
+             lam[:, 6 + r : 6 + r + m] / self.v_max,
+             lam[:, 6 + r + m : 6 + r + 2 * m] / self.a_max], axis=1,
+        )  # fmt: skip
+        B = point_hessians(xi, xd, xdd, np.ascontiguousarray(c), self._b_pinv, *self._dyn)
+        B += 2.0 * ew[:, None, None] * np.einsum("pay,paz->pyz", df, df)
+        a = self._dyn
+        lam_e = np.ascontiguousarray(lam[:, :6] / self.ee_tol)
+        B[:, :m, :m] += ee_hessians(xi, lam_e, a.mount_rotation, a.mount_position, a.dh)
+        w, v = np.linalg.eigh(B)
+        B = np.einsum("pyk,pk,pzk->pyz", v, np.maximum(w, 0.0), v)
+        # y = W x_local: W (n_p, 3m, 4m) = [w0 ⊗ I; w1 ⊗ I; w2 ⊗ I]
+        W = np.zeros((n_p, 3, m, 4, m))
+        eye = np.eye(m)
+        for o, wo in enumerate((self._w0, self._w1, self._w2)):
+            W[:, o] = wo[:, None, :, None] * eye[None, :, None, :]
+        W = W.reshape(n_p, 3 * m, 4 * m)
+        blocks = np.einsum("pyj,pyz,pzk->pjk", W, B, W)
+        local = self._local_cols()
+        rows = np.repeat(local, 4 * m, axis=1).ravel()
+        cols = np.tile(local, (1, 4 * m)).ravel()
+        n = self.spline.n_variables
+        return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n, n))
+
     def evaluate(self, x: np.ndarray) -> Evaluation:
         """The problem's values at x (no derivatives)."""
         xi, xd, xdd = self._kinematics(x)
@@ -429,7 +507,9 @@ class TrajoptProblem:
     def _rows(self, xi, f, z, zd, e) -> np.ndarray:
         per_point = np.concatenate(
             [e / self.ee_tol, f / self.f_scale, z / self.v_max, zd / self.a_max,
-             xi[:, 6:], xi[:, _PITCH : _PITCH + 1]], axis=1,
+             xi[:, 6:], xi[:, _PITCH : _PITCH + 1],
+             clearance_rows(self.hull, xi, self.settings.clearance_margin)[0] / CLEARANCE_SCALE],
+            axis=1,
         )  # fmt: skip
         return per_point.ravel()
 
@@ -463,7 +543,11 @@ class TrajoptProblem:
         )  # fmt: skip
         local = self._chain(nonlinear)
         lin_local = self._select(np.r_[np.arange(6, m), _PITCH], self._w0, np.ones(m - 6 + 1))
-        L = self._block_matrix(np.concatenate([local, lin_local], axis=1))
+        _, hull_local = clearance_rows(self.hull, xi, s.clearance_margin, self._w0)
+        assert hull_local is not None
+        L = self._block_matrix(
+            np.concatenate([local, lin_local, hull_local / CLEARANCE_SCALE], axis=1)
+        )
         # objective: residuals r_E = √(w_E w_i) F_i (nonlinear), the linear residuals
         sq = np.sqrt(s.energy_weight * self.weights)
         r_e = (sq[:, None] * f).ravel()
@@ -472,9 +556,13 @@ class TrajoptProblem:
         jac = sp.vstack([j_e, self._quad_J], format="csr")
         r = np.concatenate([r_e, r_q])
         grad = 2.0 * (jac.T @ r)
-        P = 2.0 * (jac.T @ jac) + rho * sp.eye(x.size)
-        if multipliers is not None:
-            P = P + self._curvature_matrix(xi, multipliers)
+        if HESSIAN == "exact":
+            P = (self._lagrangian_hessian(xi, xd, xdd, f, df, multipliers)
+                 + 2.0 * (self._quad_J.T @ self._quad_J) + rho * sp.eye(x.size))  # fmt: skip
+        else:
+            P = 2.0 * (jac.T @ jac) + rho * sp.eye(x.size)
+            if multipliers is not None:
+                P = P + self._curvature_matrix(xi, multipliers)
         P = P.tocsc()
         A = self._eq_A.tocsc()
         b = self._eq_b - self._eq_A @ x

@@ -21,6 +21,7 @@ import numpy as np
 from ...exceptions import ParameterError
 from ...schema import Context, Spec
 from ..limits.velocity import DEFAULT_V_MAX
+from .clearance import DEFAULT_CLEARANCE_MARGIN
 
 __all__ = ["BACKENDS", "DEFAULT_A_MAX", "SettingsSpec", "TrajoptSettings", "resolve_backend"]
 
@@ -55,6 +56,7 @@ _RANGES: dict[str, tuple[float, float, bool, str]] = {
     "actuator_margin": (0.0, 1.0, False, "fraction of each bound"),
     "pitch_limit_deg": (0.0, 80.0, False, "deg"),
     "joint_margin_deg": (0.0, 45.0, False, "deg"),
+    "clearance_margin": (0.0, 0.5, False, "m"),
     "payload_mass": (0.0, 1e3, False, "kg"),
     "payload_net_weight": (-1e4, 1e4, False, "N"),
     "max_iterations": (1, 500, False, "iterations"),
@@ -92,6 +94,10 @@ class TrajoptSettings:
         ``|θ| ≤`` this [deg] at every collocation point.
     joint_margin_deg
         The joints kept this far inside their limits [deg].
+    clearance_margin
+        Links 2 … n and the payload kept this far outside the hull at every
+        collocation point [m] (:mod:`.clearance`; the default
+        :data:`~.clearance.DEFAULT_CLEARANCE_MARGIN`, docs/trajopt.md).
     v_max, a_max
         Bounds on ``|ζ|`` [m/s, rad/s] and ``|ζ̇|`` [m/s², rad/s²] per coordinate (6+n,).
     payload_mass, payload_net_weight
@@ -129,6 +135,7 @@ class TrajoptSettings:
     actuator_margin: float = 0.1
     pitch_limit_deg: float = 30.0
     joint_margin_deg: float = 5.0
+    clearance_margin: float = DEFAULT_CLEARANCE_MARGIN
     v_max: tuple[float, ...] = DEFAULT_V_MAX
     a_max: tuple[float, ...] = DEFAULT_A_MAX
     payload_mass: float | None = None
