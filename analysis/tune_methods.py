@@ -516,32 +516,6 @@ def settings_files(record: dict[str, Any]) -> dict[str, dict[str, Any]]:
     }
 
 
-def report(record: dict[str, Any]) -> str:
-    """Markdown tables of a tuning record: budget, chosen settings, each family's best five."""
-    lines = [
-        "| family | settings (design + edge) | training runs | chosen | qualified "
-        "(any qualified) | within bounds | median IAE_pos + 1 m·IAE_ori | IAE_pos | IAE_ori |"
-        " peak thrust demand median (worst) N |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for f, c in record["chosen"].items():
-        b, t = record["budget"][f], c["training"]
-        n_out = t["n"] - round(t["within_bounds"] * t["n"])
-        lines.append(
-            f"| {f} | {b['settings']} ({b['design']} + {b['edge']}) | {b['runs']} | "
-            f"`{c['label']}` | {'yes' if c['qualified'] else 'no'} "
-            f"({'yes' if c['any_qualified'] else 'no'}) | {n_out} of {t['n']} out, "
-            f"{100 * t['within_bounds']:.0f} % | {t['criterion']:.3f} | "
-            f"{t['iae_pos']:.3f} | {t['iae_ori']:.3f} | {t['max_thrust_demand_median']:.1f} "
-            f"({t['max_thrust_demand_worst']:.1f}) |"
-        )
-    lines += ["", "| family | chosen values |", "|---|---|"]
-    for f, c in record["chosen"].items():
-        v = ", ".join(f"{k} = {x}" for k, x in c["values"].items())
-        lines.append(f"| {f} | {v} |")
-    return "\n".join(lines) + "\n"
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--report", metavar="FILE", help="print the tables of a tuning record")
@@ -564,9 +538,10 @@ def main() -> int:
     )
     args = parser.parse_args()
     if args.report:
+        from uvms_opt.doc_tables.tuning import render_tuning
         from uvms_opt.io import read_json
 
-        print(report(read_json(args.report)), end="")
+        print(render_tuning(read_json(args.report)))
         return 0
     if args.seed in EVALUATION_SEEDS.values():
         parser.error(f"--seed {args.seed} is an evaluation seed {EVALUATION_SEEDS}")

@@ -160,3 +160,18 @@ def test_findings_table_turns_its_verdict_with_the_summarys_pair(tmp_path):
     d["ci_low"] = -d["ci_high"]
     path.write_text(json.dumps(s))
     assert _cells(campaign_findings(root, f"line={EXAMPLE}"), label)[-1] == "**not significant**"
+
+
+def test_the_tuning_tables_follow_their_record(tmp_path):
+    from uvms_opt.doc_tables.tuning import tuning_report
+
+    rel = "docs/data/tuning/line.json"
+    rec = json.loads((ROOT / rel).read_text(encoding="utf-8"))
+    text = tuning_report(ROOT, data=rel)
+    for family, c in rec["chosen"].items():
+        assert f"| {family} | " in text and f"`{c['label']}`" in text
+    family = next(iter(rec["chosen"]))
+    rec["chosen"][family]["training"]["criterion"] += 1.0
+    (tmp_path / "docs/data/tuning").mkdir(parents=True)
+    (tmp_path / rel).write_text(json.dumps(rec), encoding="utf-8")
+    assert tuning_report(tmp_path, data=rel) != text
