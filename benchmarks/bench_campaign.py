@@ -10,8 +10,9 @@ draws) runs on four executors: ``LocalExecutor(1)``, ``LocalExecutor(2)``
 (spawned processes), and dask ``local:1``, ``local:2`` (a ``LocalCluster``
 of single-threaded workers). The kernels are compiled first (one short run
 in this process fills numba's cache); each executor is then started and
-warmed — 2 × W short runs, so that every worker has imported the package and
-loaded the kernels — before the campaign is timed, without its figures (a
+warmed — one short run on every worker (``warm_up``: pinned to each dask
+worker, so that none is left cold), which imports the package and loads the
+kernels — before the campaign is timed, without its figures (a
 fixed cost drawn in this process after the runs, timed with the overhead
 below). Reported per executor:
 the start-up (start + warm-up), the campaign's wall time, and the speed-up
@@ -80,7 +81,7 @@ def time_executor(
     t0 = time.perf_counter()
     ex = _executor(kind, workers)
     try:
-        for outcome in ex.imap_unordered(run_task, _warm_tasks(scenario, method, 2 * workers)):
+        for outcome in ex.warm_up(run_task, _warm_tasks(scenario, method, 1)[0]):
             if outcome["status"] == "failed":
                 raise RuntimeError(f"warm-up run failed: {outcome['message']}")
         t1 = time.perf_counter()

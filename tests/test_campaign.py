@@ -96,9 +96,11 @@ def test_dask_local_cluster_gives_the_local_table(tmp_path: Path) -> None:
     ex = DaskExecutor("local:2")
     try:
         dask = run_campaign(sc, METHODS, 2, ex, seed=11)
+        pids = ex.warm_up(lambda _: __import__("os").getpid(), None)  # pinned: one per worker
     finally:
         ex.close()
     _same_rows(local.rows, dask.rows)
+    assert len(pids) == 2 and len(set(pids)) == 2
 
 
 def test_a_diverging_run_is_a_failed_row() -> None:

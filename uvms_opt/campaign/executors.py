@@ -83,6 +83,10 @@ class SerialExecutor:
         for task in tasks:
             yield fn(task)
 
+    def warm_up(self, fn: Callable[[Any], Any], task: Any) -> list[Any]:
+        """``fn(task)`` once in this process: its result in a list."""
+        return [fn(task)]
+
     def close(self) -> None:  # noqa: D102
         return None
 
@@ -141,6 +145,15 @@ class LocalExecutor:
                     ) from None
                 yield result
 
+    def warm_up(self, fn: Callable[[Any], Any], task: Any) -> list[Any]:
+        """``fn(task)`` once per worker slot: starts every process (imports, kernels).
+
+        ``workers`` copies are in flight at once, so each spawned process takes
+        one (a process is spawned whenever no idle one is free); the results in
+        completion order.
+        """
+        return list(self.imap_unordered(fn, [task] * self.workers))
+
     def close(self) -> None:  # noqa: D102
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
@@ -191,6 +204,20 @@ class DaskExecutor:
         futures = [self._client.submit(fn, t, pure=False) for t in tasks]
         for f in as_completed(futures):
             yield f.result()
+
+    def warm_up(self, fn: Callable[[Any], Any], task: Any) -> list[Any]:
+        """``fn(task)`` once on *every* worker (pinned to it), before a timed campaign.
+
+        The scheduler may give short tasks all to one worker; pinning each copy
+        to a worker's address makes every worker import the package and load
+        the kernels. The results in the workers' order.
+        """
+        workers = sorted(self._client.scheduler_info()["workers"])
+        futures = [
+            self._client.submit(fn, task, pure=False, workers=[w], allow_other_workers=False)
+            for w in workers
+        ]
+        return self._client.gather(futures)
 
     def close(self) -> None:  # noqa: D102
         self._client.close()
