@@ -24,7 +24,7 @@ from .single_seed import (
     holding_optimum,
     holding_sensors,
 )
-from .tuning import tuning_report
+from .tuning import tuning_findings, tuning_report
 
 __all__ = ["GENERATORS", "check", "doc_files", "update"]
 
@@ -47,6 +47,7 @@ GENERATORS: Mapping[str, Generator] = {
         holding_optimum,
         holding_sensors,
         fuzz_interrupts,
+        tuning_findings,
         tuning_report,
     )
 }

@@ -2,7 +2,9 @@
 
 ``docs/data/tuning/<scenario>.json`` holds every tuned setting's training summary,
 the chosen setting of each method family and the budget; :func:`render_tuning`
-turns it into the two tables of docs/robustness.md (*Tuning*).
+turns it into the two tables of docs/robustness.md (*Tuning*), and
+:func:`tuning_findings` into the list of what the choice gave up and where
+each search stopped.
 """
 
 from __future__ import annotations
@@ -13,7 +15,12 @@ from typing import Any
 from .fmt import table
 from .single_seed import read_json
 
-__all__ = ["render_tuning", "tuning_report"]
+__all__ = ["render_tuning", "tuning_findings", "tuning_report"]
+
+
+def _out(t: dict[str, Any]) -> str:
+    """``k of n out``: the training runs whose peak demand left the bounds."""
+    return f"{t['n'] - round(t['within_bounds'] * t['n'])} of {t['n']} out"
 
 
 def render_tuning(record: dict[str, Any]) -> str:
@@ -21,12 +28,11 @@ def render_tuning(record: dict[str, Any]) -> str:
     rows = []
     for f, c in record["chosen"].items():
         b, t = record["budget"][f], c["training"]
-        n_out = t["n"] - round(t["within_bounds"] * t["n"])
         rows.append([
             f, f"{b['settings']} ({b['design']} + {b['edge']})", str(b["runs"]),
             f"`{c['label']}`",
             f"{'yes' if c['qualified'] else 'no'} ({'yes' if c['any_qualified'] else 'no'})",
-            f"{n_out} of {t['n']} out, {100 * t['within_bounds']:.0f} %",
+            f"{_out(t)}, {100 * t['within_bounds']:.0f} %",
             f"{t['criterion']:.3f}", f"{t['iae_pos']:.3f}", f"{t['iae_ori']:.3f}",
             f"{t['max_thrust_demand_median']:.1f} ({t['max_thrust_demand_worst']:.1f})",
         ])  # fmt: skip
@@ -49,3 +55,48 @@ def render_tuning(record: dict[str, Any]) -> str:
 def tuning_report(root: Path, data: str = "docs/data/tuning/line.json") -> str:
     """``analysis/tune_methods.py``'s record: each family's budget, chosen setting and values."""
     return render_tuning(read_json(root, data))
+
+
+def tuning_findings(root: Path, data: str = "docs/data/tuning/line.json") -> str:
+    """Per family: the settings that beat the chosen one but left the bounds; the edges left.
+
+    A *rejected better* setting ran on all the final draws, has a lower
+    criterion than the chosen one and did not qualify; an *edge* is an axis
+    whose chosen level is still the last one run, with the reason the search
+    stopped there (a plateau: the last step outward changed the criterion by
+    less than the tolerance).
+    """
+    rec = read_json(root, data)
+    rule = rec["rule"]["qualify_within_bounds"]
+    lines = []
+    for f, c in rec["chosen"].items():
+        t = c["training"]
+        better = sorted(
+            (s for s in rec["settings"].values()
+             if s["family"] == f and s["training"]["n"] == t["n"]
+             and s["training"]["criterion"] < t["criterion"] and not s["training"]["qualified"]),
+            key=lambda s: s["training"]["criterion"],
+        )  # fmt: skip
+        if better:
+            parts = [
+                f"`{s['tag']}` {s['training']['criterion']:.3f} ({_out(s['training'])})"
+                for s in better
+            ]
+            rejected = (
+                f"{len(better)} setting(s) with a lower criterion left the bounds on more than "
+                f"{100 * (1 - rule):.0f} % of the runs: " + ", ".join(parts)
+            )
+        else:
+            rejected = "no setting with a lower criterion was rejected"
+        stops = [
+            f"{e['axis']} = {e['value']:g} ({e['reason']}: {100 * e['relative_change']:+.3f} % "
+            f"from {e['inner_value']:g})" if e["reason"] == "plateau"
+            else f"{e['axis']} = {e['value']:g} ({e['reason']})"
+            for e in c["edge_stops"]
+        ]  # fmt: skip
+        edge = "; still at an edge: " + ", ".join(stops) if stops else "; no axis at an edge"
+        lines.append(
+            f"- **{f}**: `{c['label']}`, criterion {t['criterion']:.3f} on {t['n']} runs; "
+            f"{rejected}{edge}."
+        )
+    return "\n".join(lines)
