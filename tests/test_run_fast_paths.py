@@ -128,3 +128,20 @@ def test_kept_plans_give_the_same_run_and_change_with_the_planner():
     other = load("line", {"planner": {"K_f": 2.0}})
     build_method(other, "c1", "proposed", "pinv")
     assert len(components._PLANS) == 2  # other planner settings: planned again
+
+
+def test_kept_trajopt_plans_key_on_its_settings_and_declared_payload():
+    path = "docs/data/trajopt_line4s.toml"
+    components._PLANS.clear()
+    cold = build_method(load(path, {"seed": 5}), "trajopt", "proposed", "pinv")
+    kept = len(components._PLANS)  # the trajopt plan (and the method's warm-up's, if any)
+    warm = build_method(load(path, {"seed": 6}), "trajopt", "proposed", "pinv")
+    assert len(components._PLANS) == kept  # another draw of the sensors: the same plan
+    a, b = cold.source.plan, warm.source.plan
+    assert a is not b and type(a) is type(b)
+    for name in ("xi", "zeta", "zeta_dot"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert a.status == b.status
+    declared = {"planner": {"trajopt": {"payload_mass": 0.5, "payload_net_weight": 4.9}}}
+    build_method(load(path, declared), "trajopt", "proposed", "pinv")
+    assert len(components._PLANS) == kept + 1  # another declared payload: planned again

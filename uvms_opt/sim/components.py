@@ -256,26 +256,31 @@ ALLOCATORS: Registry[AllocatorFactory] = Registry("allocator")
 _PLANS: OrderedDict[bytes, Plan] = OrderedDict()
 _PLANS_LOCK = threading.Lock()
 PLAN_CACHE_SIZE = 16
-"""How many closed-form plans :func:`cached_plan` keeps (the most recently used)."""
+"""How many offline plans :func:`cached_plan` keeps (the most recently used)."""
 
 
 def cached_plan(model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
-                duration: float | None, plan: Plan | None = None) -> Plan | None:  # fmt: skip
-    """The closed-form plan of these inputs, planned before in this process; or None.
+                duration: float | None, plan: Plan | None = None,
+                extra: object = None) -> Plan | None:  # fmt: skip
+    """The offline plan of these inputs, planned before in this process; or None.
 
     Called with ``plan``, keeps it (a copy) under these inputs. The key is a
     digest of everything the plan depends on — the nominal model's parameters
-    and options, the planner's settings with their trajectory, ξ_d(0) and the
-    horizon — so that the runs of a campaign, whose draws change the plant and
-    the sensors but not these, plan once. Inputs that cannot be pickled are
-    never cached. A hit is a copy of the plan it keeps: the same numbers as
-    planning again.
+    and options, the planner's settings with their trajectory, ξ_d(0), the
+    horizon and ``extra`` (a planner's own inputs beyond these: the trajopt
+    planner's settings and declared payload) — so that the runs of a campaign,
+    whose draws change the plant and the sensors but not these, plan once.
+    Only deterministic planners are cached (the closed forms, trajopt: no
+    wall-time limit, single-threaded solvers). Inputs that cannot be pickled
+    are never cached. A hit is a copy of the plan it keeps: the same numbers
+    as planning again.
     """
     try:
         blob = pickle.dumps(
-            (model.params, model.options, config, np.asarray(xi0, dtype=float), duration),
+            (model.params, model.options, config, np.asarray(xi0, dtype=float), duration,
+             extra),
             protocol=pickle.HIGHEST_PROTOCOL,
-        )
+        )  # fmt: skip
     except (pickle.PicklingError, TypeError, AttributeError, ValueError):
         return None
     key = hashlib.sha256(blob).digest()
@@ -359,7 +364,12 @@ def _trajopt(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> Reference
     settings = TrajoptSettings.from_table(scenario.table.get("planner", {}).get("trajopt"))
     payload = (scenario.plant.payload_mass, scenario.plant.payload_net_weight)
     planner = build_trajopt_planner(model, scenario.planner, settings, payload, xi0)
-    return OfflinePlan(planner, xi0, scenario.duration)
+    key = ("trajopt", settings, payload)
+    plan = cached_plan(model, scenario.planner, xi0, scenario.duration, extra=key)
+    source = OfflinePlan(planner, xi0, scenario.duration, plan=plan)
+    if plan is None:
+        cached_plan(model, scenario.planner, xi0, scenario.duration, source.plan, extra=key)
+    return source
 
 
 @ESTIMATORS.register("ekf", provides=(DISTURBANCE,))
