@@ -15,6 +15,7 @@ from .campaigns import (
     campaign_overview,
     campaign_pairs,
 )
+from .pareto import pareto_table
 from .reliability import fuzz_interrupts
 from .single_seed import (
     comparison_findings,
@@ -47,6 +48,7 @@ GENERATORS: Mapping[str, Generator] = {
         holding_optimum,
         holding_sensors,
         fuzz_interrupts,
+        pareto_table,
         tuning_findings,
         tuning_report,
     )

@@ -1,0 +1,85 @@
+"""analysis/pareto.py: the Pareto front, the target's verdict and the generated table."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from uvms_opt.doc_tables.pareto import render_pareto
+from uvms_opt.exceptions import ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("pareto", ROOT / "analysis" / "pareto.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def pareto():
+    return _module()
+
+
+def test_the_front_keeps_exactly_the_non_dominated_points(pareto):
+    pts = [(1.0, 5.0), (2.0, 2.0), (3.0, 3.0), (2.0, 2.0), (None, 0.0), (5.0, 1.0), (6.0, 1.0)]
+    # (3, 3) is dominated by (2, 2); (6, 1) by (5, 1); equal points both stay; None on none
+    assert pareto.pareto_front(pts) == [0, 1, 3, 5]
+
+
+def _rows(label, energy, iae, within=True, start=0):
+    return [
+        {"index": start + i, "method": label, "status": "ok", "message": "", "energy": e,
+         "iae_pos": a, "within_bounds": within}
+        for i, (e, a) in enumerate(zip(energy, iae, strict=True))
+    ]  # fmt: skip
+
+
+def test_the_target_needs_less_energy_no_worse_iae_and_the_bounds(pareto):
+    S = pareto.Setting
+    settings = [
+        S("proposed_c2", "c2", "closed form (41)"),
+        S("proposed_a", "trajopt", "meets it"),
+        S("proposed_b", "trajopt", "too little saving"),
+        S("proposed_c", "trajopt", "worse tracking"),
+        S("proposed_d", "trajopt", "out of the bounds"),
+    ]
+    ref_e, ref_i = [100.0, 110.0, 90.0, 105.0, 95.0], [1.0, 1.1, 0.9, 1.05, 0.95]
+    rows = (
+        _rows("proposed_c2", ref_e, ref_i)
+        + _rows("proposed_a", [0.6 * e for e in ref_e], ref_i)
+        + _rows("proposed_b", [0.8 * e for e in ref_e], ref_i)
+        + _rows("proposed_c", [0.5 * e for e in ref_e], [1.2 * a for a in ref_i])
+        + _rows("proposed_d", [0.5 * e for e in ref_e], ref_i, within=False)
+    )
+    changes = {s.label: {} for s in settings}
+    rec = pareto.build_record("line", 1, 5, settings, changes, rows, "cmd", [], {})
+    t = rec["target"]
+    assert t["energy_max"] == pytest.approx(0.7 * 100.0) and t["iae_pos_max"] == 1.0
+    assert t["met_by"] == ["proposed_a"]
+    by = {e["label"]: e for e in rec["settings"]}
+    assert by["proposed_a"]["energy_ratio"] == pytest.approx(0.6)
+    assert by["proposed_d"]["bounds_held"] == 0.0 and not by["proposed_d"]["in_target"]
+    # the front ignores the bounds: d (half the energy, the same IAE) dominates every other
+    assert rec["pareto_front"] == ["proposed_d"] and not by["proposed_a"]["on_front"]
+    text = render_pareto(rec)
+    assert "met by `proposed_a`." in text and text.count("\n| `proposed_") == 5
+
+
+def test_the_reference_must_be_among_the_settings(pareto):
+    S = pareto.Setting
+    with pytest.raises(ParameterError, match="reference"):
+        pareto.build_record("line", 1, 1, [S("proposed_a", "c1", "x")], {"proposed_a": {}},
+                            _rows("proposed_a", [1.0], [1.0]), "cmd", [], {})  # fmt: skip
+
+
+def test_an_unknown_setting_is_refused_with_the_known_ones(pareto):
+    settings, _ = pareto.default_settings(rhc=False)
+    with pytest.raises(ParameterError, match="is not a setting"):
+        pareto.select(settings, "proposed_nonsense")
+    kept = pareto.select(settings, "proposed_trajopt")
+    assert [s.label for s in kept] == ["proposed_c2", "proposed_trajopt"]
