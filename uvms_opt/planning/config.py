@@ -67,6 +67,13 @@ def _trajopt_spec() -> Spec:
     return SettingsSpec()
 
 
+def _rhc_spec() -> Spec:
+    """The ``[planner.rhc]`` keys: checked by :class:`~.trajopt.RecedingSettings`."""
+    from .trajopt.receding import RecedingSpec  # local: planning.trajopt imports this module
+
+    return RecedingSpec()
+
+
 PLANNER_TABLE = Table(
     {
         "variant": Choice(_VARIANTS),
@@ -86,6 +93,7 @@ PLANNER_TABLE = Table(
         "singular_projector": Text(64),
         "hqp": Deferred(_hqp_table, "the [planner.hqp] table"),
         "trajopt": Deferred(_trajopt_spec, "the [planner.trajopt] table"),
+        "rhc": Deferred(_rhc_spec, "the [planner.rhc] table"),
     },
     optional=frozenset(
         {
@@ -95,6 +103,7 @@ PLANNER_TABLE = Table(
             "singular_projector",
             "hqp",
             "trajopt",
+            "rhc",
             "motion_distribution",
         }
     ),

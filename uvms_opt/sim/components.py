@@ -372,6 +372,18 @@ def _trajopt(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> Reference
     return source
 
 
+@PLANNERS.register("rhc")
+def _rhc(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> ReferenceSource:
+    """Receding-horizon trajopt ([planner.rhc], [planner.trajopt]; δ̂ for the payload); online."""
+    from ..planning.trajopt import RecedingSettings, TrajoptSettings, build_receding_horizon
+
+    tables = scenario.table.get("planner", {})
+    trajopt = TrajoptSettings.from_table(tables.get("trajopt"))
+    settings = RecedingSettings.from_table(tables.get("rhc"))
+    return build_receding_horizon(model, scenario.planner, trajopt, settings, xi0,
+                                  scenario.duration)  # fmt: skip
+
+
 @ESTIMATORS.register("ekf", provides=(DISTURBANCE,))
 def _ekf(
     model: UVMSModel, scenario: Scenario, controller: str, needs: tuple[str, ...],

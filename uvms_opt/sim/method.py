@@ -289,6 +289,9 @@ class Method:
             if plan is not None and plan.status not in ("ok", "optimal"):
                 # every sample carries the offline plan's status: say what the plan said
                 message = f"offline plan {plan.status}: {plan.message}; {message}"
+            note = getattr(self.source, "status_note", None)  # an online source's own account
+            if callable(note) and note():
+                message = f"{note()}; {message}"
         res.status, res.message = status, message
         res.wall_time = self.build_time + (_time.perf_counter() - wall0)
         for w in watchers:

@@ -6,12 +6,20 @@ and actuator bounds are constraints at collocation points, the predicted
 energy ∫‖B⁺(M*ζ̇ + n*)‖² dt with the declared payload plus smoothness and the
 coordination task (39) the objective (:mod:`.problem`); an SQP of sparse QPs
 through qpsolvers solves it (:mod:`.sqp`); :class:`TrajoptPlanner` returns a
-:class:`~..planner.Plan` like the closed form's (:mod:`.planner`).
+:class:`~..planner.Plan` like the closed form's (:mod:`.planner`); the receding
+horizon re-optimizes a window of it in the loop (:mod:`.receding`, planner ``rhc``).
 """
 
 from .clearance import HullClearance, hull_clearance
 from .planner import TrajoptPlan, TrajoptPlanner, build_trajopt_planner
 from .problem import Evaluation, QPSubproblem, TrajoptProblem
+from .receding import (
+    RecedingHorizon,
+    RecedingPlan,
+    RecedingSettings,
+    UpdateRecord,
+    build_receding_horizon,
+)
 from .settings import BACKENDS, TrajoptSettings
 from .spline import CubicBSpline
 from .sqp import STATUSES, IterationRecord, QPOutcome, SQPResult, solve_qp, solve_sqp
@@ -25,11 +33,16 @@ __all__ = [
     "IterationRecord",
     "QPOutcome",
     "QPSubproblem",
+    "RecedingHorizon",
+    "RecedingPlan",
+    "RecedingSettings",
     "SQPResult",
     "TrajoptPlan",
     "TrajoptPlanner",
     "TrajoptProblem",
     "TrajoptSettings",
+    "UpdateRecord",
+    "build_receding_horizon",
     "build_trajopt_planner",
     "hull_clearance",
     "solve_qp",
