@@ -50,7 +50,7 @@ def _same(a, b) -> None:
 
 
 def test_registries_hold_the_shipped_parts():
-    assert tuple(PLANNERS) == ("c1", "c2", "pinv", "hqp", "trajopt")
+    assert tuple(PLANNERS) == ("c1", "c2", "pinv", "hqp", "trajopt", "rhc")
     assert tuple(CONTROLLERS) == ("proposed", "idc", "ctc", "hinf_ekf")
     assert tuple(ESTIMATORS) == ("ekf", "exact")
     assert tuple(ALLOCATORS) == ("pinv", "qp")
