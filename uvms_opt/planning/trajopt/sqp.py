@@ -190,35 +190,90 @@ class SQPResult:
         return self.status == "optimal"
 
 
+def _solve_piqp(qp: QPSubproblem) -> tuple[str, np.ndarray | None, np.ndarray, np.ndarray, int]:
+    """PIQP called directly: the rows two-sided (``lower ≤ L d ≤ upper``), the multistage KKT solver.
+
+    The horizon's QP is banded (each point couples four control points), which
+    PIQP's ``sparse_multistage`` factorization exploits; with the rows
+    two-sided rather than qpsolvers' ``[L; −L]`` the KKT system has half the
+    rows (docs/trajopt.md, "Backends", for the times). Returns (status, d or
+    None, z on ``G = [L; −L]``, y, iterations); a factorization that fails is
+    retried with ``sparse_ldlt``.
+    """
+    import piqp
+
+    i = qp.row_index
+    L = qp.L[i].tocsc()
+    options = BACKEND_OPTIONS["piqp"]
+    result, status = None, "failed"
+    for kkt in ("sparse_multistage", "sparse_ldlt"):
+        solver = piqp.SparseSolver()
+        solver.settings.eps_abs = options["eps_abs"]
+        solver.settings.eps_rel = options["eps_rel"]
+        solver.settings.kkt_solver = getattr(piqp.KKTSolver, kkt)
+        solver.setup(qp.P, qp.q, qp.A, qp.b, L, qp.lower[i], qp.upper[i])
+        code = solver.solve()
+        result = solver.result
+        if code == piqp.Status.PIQP_SOLVED:
+            status = "solved"
+            break
+        if code in (piqp.Status.PIQP_PRIMAL_INFEASIBLE, piqp.Status.PIQP_DUAL_INFEASIBLE):
+            status = "infeasible"
+            break
+    assert result is not None
+    iterations = int(result.info.iter)
+    if status != "solved":
+        return status, None, np.zeros(qp.h.size), np.zeros(qp.b.size), iterations
+    z = np.concatenate([np.asarray(result.z_u, float), np.asarray(result.z_l, float)])
+    y = np.asarray(result.y, float) if qp.b.size else np.zeros(0)
+    return status, np.asarray(result.x, float), z, y, iterations
+
+
 def solve_qp(qp: QPSubproblem, backend: str) -> QPOutcome:
-    """Solve ``qp`` with the qpsolvers ``backend`` (sparse), checked by its KKT residuals."""
+    """Solve ``qp`` with the qpsolvers ``backend`` (sparse), checked by its KKT residuals.
+
+    PIQP is called directly (:func:`_solve_piqp`: the same solver, its rows
+    two-sided, its banded factorization); every other backend through qpsolvers.
+    """
     backend = resolve_backend(backend)
-    problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b)
+    n = qp.n_variables
     t0 = time.perf_counter()
-    try:
-        with warnings.catch_warnings():  # the status is reported, not warned
-            warnings.simplefilter("ignore")
-            sol = qpsolvers.solve_problem(problem, solver=backend,
-                                          **BACKEND_OPTIONS.get(backend, {}))  # fmt: skip
-    except Exception as exc:  # a backend that raises: a failed QP, reported
-        n = qp.n_variables
-        return QPOutcome(f"failed: {type(exc).__name__}", np.zeros(n), np.zeros(qp.h.size),
-                         np.zeros(qp.b.size), time.perf_counter() - t0, -1, {})  # fmt: skip
-    elapsed = time.perf_counter() - t0
-    iterations = _iterations(sol.extras)
-    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
-        status = "infeasible" if _says_infeasible(sol.extras) else "failed"
-        n = qp.n_variables
-        return QPOutcome(status, np.zeros(n), np.zeros(qp.h.size), np.zeros(qp.b.size),
-                         elapsed, iterations, {})  # fmt: skip
-    z = np.zeros(qp.h.size) if sol.z is None else np.asarray(sol.z, dtype=float)
-    y = np.zeros(qp.b.size) if sol.y is None else np.asarray(sol.y, dtype=float)
-    kkt = qp.kkt_residuals(sol.x, z, y)
+    if backend == "piqp":
+        try:
+            found, x, z, y, iterations = _solve_piqp(qp)
+        except Exception as exc:  # a backend that raises: a failed QP, reported
+            return QPOutcome(f"failed: {type(exc).__name__}", np.zeros(n), np.zeros(qp.h.size),
+                             np.zeros(qp.b.size), time.perf_counter() - t0, -1, {})  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        if x is None or not np.all(np.isfinite(x)):
+            status = "infeasible" if found == "infeasible" else "failed"
+            return QPOutcome(status, np.zeros(n), np.zeros(qp.h.size), np.zeros(qp.b.size),
+                             elapsed, iterations, {})  # fmt: skip
+    else:
+        problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b)
+        try:
+            with warnings.catch_warnings():  # the status is reported, not warned
+                warnings.simplefilter("ignore")
+                sol = qpsolvers.solve_problem(problem, solver=backend,
+                                              **BACKEND_OPTIONS.get(backend, {}))  # fmt: skip
+        except Exception as exc:  # a backend that raises: a failed QP, reported
+            return QPOutcome(f"failed: {type(exc).__name__}", np.zeros(n), np.zeros(qp.h.size),
+                             np.zeros(qp.b.size), time.perf_counter() - t0, -1, {})  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        iterations = _iterations(sol.extras)
+        if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+            status = "infeasible" if _says_infeasible(sol.extras) else "failed"
+            return QPOutcome(status, np.zeros(n), np.zeros(qp.h.size), np.zeros(qp.b.size),
+                             elapsed, iterations, {})  # fmt: skip
+        x = np.asarray(sol.x, dtype=float)
+        z = np.zeros(qp.h.size) if sol.z is None else np.asarray(sol.z, dtype=float)
+        y = np.zeros(qp.b.size) if sol.y is None else np.asarray(sol.y, dtype=float)
+    kkt = qp.kkt_residuals(x, z, y)
     scale = max(1.0, float(np.abs(qp.q).max(initial=0.0)), float(np.abs(qp.h).max(initial=0.0)))
     worst = max(kkt["stationarity"], kkt["primal_inequality"] * scale,
                 kkt["primal_equality"] * scale, kkt["complementarity"])  # fmt: skip
     status = "optimal" if worst <= 1e-5 * scale else "inaccurate"
-    return QPOutcome(status, np.asarray(sol.x, float), z, y, elapsed, iterations, kkt)
+    return QPOutcome(status, x, z, y, elapsed, iterations, kkt)
 
 
 def _iterations(extras: dict[str, Any]) -> int:
