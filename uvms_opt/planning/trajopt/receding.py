@@ -425,14 +425,15 @@ class RecedingHorizon:
         self.model = planner.model
         self.window_settings = planner.settings.with_changes(max_iterations=settings.max_iterations)
         self.updates: list[UpdateRecord] = []
-        self._deltas: list[np.ndarray] = []
+        self._deltas: list[tuple[np.ndarray, np.ndarray]] = []
+        self._last_xi = self.xi0.copy()
         self._b_pinv = np.ascontiguousarray(self.model.thrusters.B_pinv)
         self._keep = np.array([c for c in range(self.xi0.size) if c != _ROLL])
         self._errors = (0.0, 0.0)
         self._hull = HullGeometry.of(self.model)
         record, window, candidate = self._solve(
-            0, 0.0, self.xi0, np.zeros_like(self.xi0), None, np.zeros_like(self.xi0), None,
-            planner.settings,
+            0, 0.0, self.xi0, np.zeros_like(self.xi0), None, (0.0, np.zeros_like(self.xi0)),
+            None, planner.settings,
         )  # fmt: skip
         if window is None:  # no previous window to keep: run on it, its periods say why
             window = replace(candidate, status=record.status)
@@ -449,7 +450,8 @@ class RecedingHorizon:
         """
         from ...sim.components import PlannedState  # local: sim imports planning
 
-        self._deltas.append(np.asarray(delta_hat, dtype=float))
+        # δ̂ of the period before, estimated near the reference state handed out then
+        self._deltas.append((np.asarray(delta_hat, dtype=float), self._last_xi))
         status = None
         s = self.settings
         if k > 0 and k % s.period == 0 and self.duration - t >= s.min_window - 1e-9:
@@ -458,7 +460,9 @@ class RecedingHorizon:
         j = round((t - w.start) / self.dt)
         if j >= w.time.size:
             zero = np.zeros_like(w.xi[-1])
+            self._last_xi = w.xi[-1]
             return PlannedState(w.xi[-1], zero, zero, status or "window_exhausted")
+        self._last_xi = w.xi[j]
         return PlannedState(w.xi[j], w.zeta[j], w.zeta_dot[j], status or w.status)
 
     def offline_plan(self) -> RecedingPlan:
@@ -525,10 +529,10 @@ class RecedingHorizon:
         sl = old.problem.spline
         c = old.control
         state = [sl.evaluate(c, tau, order)[0] for order in (0, 1, 2)]
-        delta = np.mean(self._deltas[-self.settings.period :], axis=0)
+        disturbance = self._estimate()
         self._deltas.clear()
         xi_ddot = state[2] if self.settings.continuity == "acceleration" else None
-        record, window, _ = self._solve(k, t, state[0], state[1], xi_ddot, delta, old,
+        record, window, _ = self._solve(k, t, state[0], state[1], xi_ddot, disturbance, old,
                                         self.window_settings)  # fmt: skip
         if window is not None:
             self.window = window
@@ -548,13 +552,17 @@ class RecedingHorizon:
         xi: np.ndarray,
         xi_dot: np.ndarray,
         xi_ddot: np.ndarray | None,
-        delta: np.ndarray,
+        disturbance: tuple[float, np.ndarray],
         old: _Window | None,
         trajopt: TrajoptSettings,
     ) -> tuple[UpdateRecord, _Window | None, _Window]:
-        """(the record, the window if accepted else None, the candidate window) of one solve."""
+        """(the record, the window if accepted else None, the candidate window) of one solve.
+
+        ``disturbance`` is (f_z [N], δ_rest (6+n,)) of :meth:`_estimate`.
+        """
         t0 = time.perf_counter()
-        model, f_z, rest = self._window_model(xi, delta)
+        f_z, rest = disturbance
+        model = self._window_model(f_z)
         length = self._window_length(t)
         problem = TrajoptProblem(
             model, self.trajectory, trajopt, xi, length, self.planner.secondary,
@@ -580,19 +588,33 @@ class RecedingHorizon:
         self.updates.append(record)
         return record, (window if accepted else None), window
 
-    def _window_model(
-        self, xi: np.ndarray, delta: np.ndarray
-    ) -> tuple[UVMSModel, float, np.ndarray]:
-        """The window's model and constant disturbance from δ̂ (module docstring)."""
+    def _estimate(self) -> tuple[float, np.ndarray]:
+        """(f_z [N], δ_rest (6+n,)): the estimates since the last update, read by the mode.
+
+        ``end_effector``: each δ̂ split at the reference state it was estimated
+        near (:func:`disturbance_split`), f_z and δ_rest the means of the
+        parts; ``generalized``: (0, the mean δ̂); ``none``: (0, 0).
+        """
         mode = self.settings.disturbance
-        m = self.model
-        if mode == "none" or not np.any(delta):
-            return m, 0.0, np.zeros_like(delta)
+        pairs = self._deltas[-self.settings.period :]
+        zero = np.zeros_like(self.xi0)
+        if mode == "none" or not pairs:
+            return 0.0, zero
+        deltas = np.array([d for d, _ in pairs])
         if mode == "generalized":
-            return m, 0.0, delta
-        f_z, rest = disturbance_split(m, xi, delta)
+            return 0.0, deltas.mean(axis=0)
+        if not np.any(deltas):
+            return 0.0, zero
+        parts = [disturbance_split(self.model, xi, d) for d, xi in pairs]
+        return float(np.mean([f for f, _ in parts])), np.mean([r for _, r in parts], axis=0)
+
+    def _window_model(self, f_z: float) -> UVMSModel:
+        """The nominal model with f_z [N] more net weight at the end-effector (0: itself)."""
+        m = self.model
+        if f_z == 0.0:
+            return m
         params = m.params.with_payload(m.params.payload.mass, m.params.payload.net_weight + f_z)
-        return UVMSModel(params, m.options), f_z, rest
+        return UVMSModel(params, m.options)
 
     def _shifted(self, problem: TrajoptProblem, old: _Window, t: float) -> np.ndarray:
         """The previous window over the new one, fitted in least squares, equalities kept.
