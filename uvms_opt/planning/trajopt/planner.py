@@ -29,6 +29,8 @@ from .sqp import IterationRecord, SQPResult, solve_sqp
 
 __all__ = ["TrajoptPlan", "TrajoptPlanner", "build_trajopt_planner"]
 
+_HELD = np.array([5, 6])  # ψ and q1 in ξ: held by the "c1_heading_held" warm start
+
 
 @dataclass(frozen=True, eq=False)
 class TrajoptPlan(Plan):
@@ -157,16 +159,23 @@ class TrajoptPlanner(KinematicPlanner):
         """The control points of the c1 plan: its samples fitted in least squares, equalities kept.
 
         ``min ‖S x − ξ_c1‖²  s.t.  A x = b`` over the c1 plan's samples (S the
-        spline's value matrix), solved through its sparse KKT system.
+        spline's value matrix), solved through its sparse KKT system; with
+        ``warm_start = "c1_heading_held"`` the samples' ψ and q1 are ξ0's.
         """
         c1 = self._warm.run(problem.xi0, problem.spline.duration)
         self._warm_clearance = hull_clearance(self.model, c1.xi,
                                               self.settings.clearance_margin).summary()
+        xi = c1.xi
+        if self.settings.warm_start == "c1_heading_held":
+            # ψ and q1 at ξ0's: the branch where the arm can compensate a pitch (the pitch
+            # is locked once q1 turns, docs/trajopt.md "Warm start"); the SQP restores the task
+            xi = xi.copy()
+            xi[:, _HELD] = problem.xi0[_HELD]
         S = problem.spline.matrix(c1.time, 0)
         A, b = problem.equalities
         n = S.shape[1]
         kkt = sp.bmat([[S.T @ S + 1e-10 * sp.eye(n), A.T], [A, None]], format="csc")
-        rhs = np.r_[S.T @ c1.xi.ravel(), b]
+        rhs = np.r_[S.T @ xi.ravel(), b]
         return np.asarray(spla.spsolve(kkt, rhs)[:n])
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> TrajoptPlan:

@@ -62,7 +62,6 @@ __all__ = ["CLEARANCE_SCALE", "Evaluation", "QPSubproblem", "RowBlock", "Trajopt
 CLEARANCE_SCALE = 0.1
 """[m] per unit of a clearance row (the feasibility tolerance is in these units)."""
 
-HESSIAN = "exact"
 _ETA_S = np.array([3, 4, 5, 6, 7])  # η_s = [φ, θ, ψ, q1, q2] in ξ
 _PITCH = 4
 _ROLL = 3
@@ -405,23 +404,21 @@ class TrajoptProblem:
         """
         m = self.size
         lam = multipliers.reshape(self.n_points, self.rows_per_point)[:, :6] / self.ee_tol
-        rows, cols, vals = [], [], []
-        local = self._local_cols()
         a = self._dyn
         curvature = ee_curvature(xi, np.ascontiguousarray(lam), a.mount_rotation,
                                  a.mount_position, a.dh)  # fmt: skip
-        for i in np.flatnonzero(np.any(lam != 0.0, axis=1)):
-            block = np.kron(np.outer(self._w0[i], self._w0[i]), curvature[i])
-            c = local[i]
-            rows.append(np.repeat(c, 4 * m))
-            cols.append(np.tile(c, 4 * m))
-            vals.append(block.ravel())
+        # block (j, k) of point i: w0[i, j] w0[i, k] C_i (np.kron(outer(w0_i, w0_i), C_i))
+        blocks = np.einsum("pj,pab,pk->pjakb", self._w0, curvature, self._w0, optimize=True)
+        return self._point_blocks(blocks.reshape(self.n_points, 4 * m, 4 * m))
+
+    def _point_blocks(self, blocks: np.ndarray) -> sp.csr_matrix:
+        """(n_x, n_x): Σ_i of the per-point blocks (n_p, 4m, 4m) on each point's local columns."""
+        m = self.size
+        local = self._local_cols()
+        rows = np.repeat(local, 4 * m, axis=1).ravel()
+        cols = np.tile(local, (1, 4 * m)).ravel()
         n = self.spline.n_variables
-        if not vals:
-            return sp.csr_matrix((n, n))
-        return sp.csr_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-        )
+        return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n, n))
 
     def _lagrangian_hessian(
         self,
@@ -464,19 +461,13 @@ class TrajoptProblem:
         lam_e = np.ascontiguousarray(lam[:, :6] / self.ee_tol)
         B[:, :m, :m] += ee_hessians(xi, lam_e, a.mount_rotation, a.mount_position, a.dh)
         w, v = np.linalg.eigh(B)
-        B = np.einsum("pyk,pk,pzk->pyz", v, np.maximum(w, 0.0), v)
-        # y = W x_local: W (n_p, 3m, 4m) = [w0 ⊗ I; w1 ⊗ I; w2 ⊗ I]
-        W = np.zeros((n_p, 3, m, 4, m))
-        eye = np.eye(m)
-        for o, wo in enumerate((self._w0, self._w1, self._w2)):
-            W[:, o] = wo[:, None, :, None] * eye[None, :, None, :]
-        W = W.reshape(n_p, 3 * m, 4 * m)
-        blocks = np.einsum("pyj,pyz,pzk->pjk", W, B, W)
-        local = self._local_cols()
-        rows = np.repeat(local, 4 * m, axis=1).ravel()
-        cols = np.tile(local, (1, 4 * m)).ravel()
-        n = self.spline.n_variables
-        return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n, n))
+        B = np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
+        # y = W x_local with W = [w0 ⊗ I; w1 ⊗ I; w2 ⊗ I]: block (j, k) of WᵀBW is
+        # Σ_{o,o'} w_o[j] w_o'[k] B[o, o'] (each B[o, o'] the (m, m) block)
+        Wo = np.stack((self._w0, self._w1, self._w2), axis=1)  # (n_p, 3, 4)
+        Bb = B.reshape(n_p, 3, m, 3, m)
+        blocks = np.einsum("poj,poaqb,pqk->pjakb", Wo, Bb, Wo, optimize=True)
+        return self._point_blocks(blocks.reshape(n_p, 4 * m, 4 * m))
 
     def evaluate(self, x: np.ndarray) -> Evaluation:
         """The problem's values at x (no derivatives)."""
@@ -556,7 +547,7 @@ class TrajoptProblem:
         jac = sp.vstack([j_e, self._quad_J], format="csr")
         r = np.concatenate([r_e, r_q])
         grad = 2.0 * (jac.T @ r)
-        if HESSIAN == "exact":
+        if s.hessian == "exact":
             P = (self._lagrangian_hessian(xi, xd, xdd, f, df, multipliers)
                  + 2.0 * (self._quad_J.T @ self._quad_J) + rho * sp.eye(x.size))  # fmt: skip
         else:

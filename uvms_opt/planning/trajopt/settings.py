@@ -23,12 +23,30 @@ from ...schema import Context, Spec
 from ..limits.velocity import DEFAULT_V_MAX
 from .clearance import DEFAULT_CLEARANCE_MARGIN
 
-__all__ = ["BACKENDS", "DEFAULT_A_MAX", "SettingsSpec", "TrajoptSettings", "resolve_backend"]
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_A_MAX",
+    "HESSIANS",
+    "WARM_STARTS",
+    "SettingsSpec",
+    "TrajoptSettings",
+    "resolve_backend",
+]
 
 BACKENDS = ("auto", "piqp", "clarabel", "osqp", "proxqp", "highs")
 """The qpsolvers backends with a sparse interface the SQP accepts; ``auto`` is PIQP
 where it is installed (the ``backends`` extra), else Clarabel (which cvxpy brings):
 docs/trajopt.md, "Backends", for the measurement that chose them."""
+
+
+WARM_STARTS = ("c1_heading_held", "c1")
+"""The SQP's starting plans: the c1 plan (``c1``), or the c1 plan with the heading ψ and the
+first joint q1 held at their initial values (``c1_heading_held``, the default): docs/trajopt.md,
+"Warm start", for the measurement that chose it."""
+
+HESSIANS = ("exact", "gauss_newton")
+"""The QP's Hessian: the Lagrangian's, convexified per point (``exact``), or Gauss–Newton's
+``2 JᵀJ`` with the end-effector rows' curvature (``gauss_newton``): docs/trajopt.md."""
 
 
 def resolve_backend(name: str) -> str:
@@ -120,6 +138,10 @@ class TrajoptSettings:
         A QP carries the end-effector rows and every row within this fraction
         of its half range from a bound; a row left out that the step violates
         is added and the QP solved again (1: every row, always).
+    warm_start
+        The plan the SQP starts from (:data:`WARM_STARTS`).
+    hessian
+        The QP subproblem's Hessian (:data:`HESSIANS`).
     sample_position_limit, sample_orientation_limit_deg
         The sampled plan's end-effector error (norms, at every planning
         period) beyond which it is ``degraded`` even from an optimal SQP
@@ -146,6 +168,8 @@ class TrajoptSettings:
     feasibility_tolerance: float = 1e-6
     proximal_weight: float = 1e-3
     screen: float = 0.5
+    warm_start: str = "c1_heading_held"
+    hessian: str = "exact"
     sample_position_limit: float = 1e-3
     sample_orientation_limit_deg: float = 0.1
 
@@ -181,10 +205,13 @@ class TrajoptSettings:
                     f"expected 6 + n finite numbers > 0, got {getattr(self, name)!r}",
                 )
             object.__setattr__(self, name, tuple(float(x) for x in vec))
-        if self.backend not in BACKENDS:
-            raise ParameterError(
-                f"{_FIELD}.backend", f"expected one of {list(BACKENDS)}, got {self.backend!r}"
-            )
+        for name, accepted in (("backend", BACKENDS), ("warm_start", WARM_STARTS),
+                               ("hessian", HESSIANS)):  # fmt: skip
+            if getattr(self, name) not in accepted:
+                raise ParameterError(
+                    f"{_FIELD}.{name}",
+                    f"expected one of {list(accepted)}, got {getattr(self, name)!r}",
+                )
 
     def declared_payload(self, true_mass: float, true_net_weight: float) -> tuple[float, float]:
         """(mass [kg], net weight [N]) the plan carries, from the scenario's true payload.
