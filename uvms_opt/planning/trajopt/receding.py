@@ -103,6 +103,10 @@ _FREE_ROW = 1e6
 _REFIT = 0
 """How many of the previous window's last control points are refitted, not copied
 (:meth:`RecedingHorizon._aligned`)."""
+_SPLIT_RCOND = 0.05
+"""Relative cut-off of J_{p,q}'s singular values in :func:`disturbance_split`."""
+_NULL_DECAY = 0.5
+"""τ [s] of the continuation's self-motion, ξ̇_end's null-space part × e^{−(t − t_end)/τ}."""
 _EXTENSION_GAIN = 5.0
 """k [1/s] of the warm start's continuation past the previous window
 (:meth:`RecedingHorizon._shifted`)."""
@@ -308,11 +312,13 @@ def disturbance_split(
     f_E = (J_{p,q}ᵀ)⁺ δ̂_q from δ̂'s joint rows at ξ (the holding task's reading,
     docs/model.md §8), f_z its NED-down component, δ_rest = δ̂ − J_pᵀ [0, 0, f_z]:
     δ̂ = J_p(ξ)ᵀ [0, 0, W] (a payload's net weight W at the end-effector) gives
-    (W, 0).
+    (W, 0). Near a singular J_{p,q} the directions of its singular values below
+    :data:`_SPLIT_RCOND` σ_max are dropped (the estimate's noise there would
+    read as a force of hundreds of N).
     """
     _, _, J = model.pose_and_jacobian(np.asarray(xi, dtype=float))
     J_p = J[:3]
-    f_e = np.linalg.lstsq(J_p[:, 6:].T, np.asarray(delta_hat, float)[6:], rcond=None)[0]
+    f_e = np.linalg.lstsq(J_p[:, 6:].T, np.asarray(delta_hat, float)[6:], rcond=_SPLIT_RCOND)[0]
     f_z = float(f_e[2])
     return f_z, np.asarray(delta_hat, float) - J_p.T @ np.array([0.0, 0.0, f_z])
 
@@ -622,10 +628,12 @@ class RecedingHorizon:
         Past the previous window's end its path is continued by the end-effector
         task's closed-loop inverse kinematics in ξ̇ (the roll held): ξ̇ =
         J_x⁺(ẋ_Ed − k e_E) + (I − J_x⁺J_x) ξ̇_end, J_x = J J_ξ without the roll
-        column, k = :data:`_EXTENSION_GAIN`; it keeps the window's last null-space
-        velocity ξ̇_end, so the continuation starts without a jump in ξ̇ (a
+        column, k = :data:`_EXTENSION_GAIN`; it starts with the window's last
+        null-space velocity ξ̇_end, so the continuation has no jump in ξ̇ (a
         closed form continuation that resets the self-motion jumps, and the
-        predicted effort of the jump leaves the bounds by several times).
+        predicted effort of the jump leaves the bounds by several times), and
+        lets it decay with :data:`_NULL_DECAY`: a warm start for the window's
+        end, not a plan of it.
         """
         sl = problem.spline
         n = math.floor(sl.duration / self.dt + 1e-9) + 1
@@ -644,7 +652,8 @@ class RecedingHorizon:
                 t_j = t + float(tau[j])
                 while t_k < t_j - 1e-9:  # Euler on the CLIK ξ̇ up to this sample
                     h = min(self.dt, t_j - t_k)
-                    xi = xi + h * self._extension_rate(xi, t_k, rate)
+                    decay = math.exp(-(t_k - old.end) / _NULL_DECAY)
+                    xi = xi + h * self._extension_rate(xi, t_k, decay * rate)
                     t_k += h
                 target[j] = xi
         copied = self._aligned(problem, old, t)
