@@ -128,6 +128,7 @@ def point_values_and_jacobians(
     xi: np.ndarray,
     xd: np.ndarray,
     xdd: np.ndarray,
+    free: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
@@ -144,15 +145,19 @@ def point_values_and_jacobians(
     """:func:`point_values` and ∂F, ∂ζ, ∂ζ̇ / ∂[ξ, ξ̇, ξ̈].
 
     Shapes (n_p, 5+n, 3(6+n)), (n_p, 6+n, 3(6+n)) and (n_p, 6+n, 3(6+n)).
+    ``free`` (6+n,) bool: the coordinates a step may move; the columns of the
+    others (held by the problem's equalities at every control point, so in ξ,
+    ξ̇ and ξ̈ alike) are left zero, and so are those of the vehicle's position
+    (zero by the structure: still water, depth-independent restoring forces).
     """
     n_p, m = xi.shape
     r = b_pinv.shape[0]
     f = np.empty((n_p, r))
     z = np.empty((n_p, m))
     zd = np.empty((n_p, m))
-    df = np.empty((n_p, r, 3 * m))
-    dz = np.empty((n_p, m, 3 * m))
-    dzd = np.empty((n_p, m, 3 * m))
+    df = np.zeros((n_p, r, 3 * m))
+    dz = np.zeros((n_p, m, 3 * m))
+    dzd = np.zeros((n_p, m, 3 * m))
     for i in range(n_p):
         base = np.empty((3, m))
         base[0], base[1], base[2] = xi[i], xd[i], xdd[i]
@@ -162,6 +167,8 @@ def point_values_and_jacobians(
         )  # fmt: skip
         for a in range(3):
             for j in range(m):
+                if not free[j] or (a == 0 and j < 3):
+                    continue
                 plus = base.copy()
                 minus = base.copy()
                 plus[a, j] += _EPS
@@ -213,6 +220,7 @@ def point_hessians(
     xd: np.ndarray,
     xdd: np.ndarray,
     weights: np.ndarray,
+    free: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
@@ -234,19 +242,25 @@ def point_hessians(
     position enters none of F, ζ, ζ̇ (still water, depth-independent
     restoring forces), and ξ̈ enters them linearly with a coefficient of ξ
     alone (ζ̇ = J_ξ ξ̈ + J̇_ξ ξ̇, τ = M* ζ̇ + n*), so the ξ̈ rows are non-zero
-    only against ξ.
+    only against ξ. ``free`` (6+n,) bool as in :func:`point_values_and_jacobians`:
+    the rows and columns of the coordinates it excludes are left zero.
     """
     n_p, m = xi.shape
     h = _EPS_HESSIAN
-    # coordinates (group, index): ξ[3:], ξ̇, ξ̈
-    n_c = (m - 3) + 2 * m
+    # coordinates (group, index): the free ones of ξ[3:], ξ̇, ξ̈
+    n_c = 0
+    for g in range(3):
+        for j in range(3 if g == 0 else 0, m):
+            if free[j]:
+                n_c += 1
     grp = np.empty(n_c, dtype=np.int64)
     idx = np.empty(n_c, dtype=np.int64)
     k = 0
     for g in range(3):
         for j in range(3 if g == 0 else 0, m):
-            grp[k], idx[k] = g, j
-            k += 1
+            if free[j]:
+                grp[k], idx[k] = g, j
+                k += 1
     out = np.zeros((n_p, 3 * m, 3 * m))
     single = np.empty(n_c)
     for i in range(n_p):
@@ -283,13 +297,16 @@ def point_hessians(
 def ee_hessians(
     xi: np.ndarray,
     lam: np.ndarray,
+    free: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
     dh: np.ndarray,
 ) -> np.ndarray:
     """Σ_a λ_ia ∇²e_a at each point (n_p, 6+n, 6+n), central differences of J J_ξ, symmetric.
 
-    :func:`ee_curvature` without the projection on the PSD cone. ``lam`` (n_p, 6).
+    :func:`ee_curvature` without the projection on the PSD cone. ``lam`` (n_p, 6); ``free``
+    as in :func:`point_values_and_jacobians` (e_E is linear in the vehicle's position: those
+    rows and columns are zero).
     """
     n_p, m = xi.shape
     out = np.zeros((n_p, m, m))
@@ -297,8 +314,10 @@ def ee_hessians(
     for i in range(n_p):
         if not np.any(lam[i] != 0.0):
             continue
-        H = np.empty((m, m))
-        for j in range(m):
+        H = np.zeros((m, m))
+        for j in range(3, m):
+            if not free[j]:
+                continue
             xp = xi[i].copy()
             xm = xi[i].copy()
             xp[j] += eps
@@ -323,13 +342,15 @@ def _ee_state_jacobian(
 def ee_curvature(
     xi: np.ndarray,
     lam: np.ndarray,
+    free: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
     dh: np.ndarray,
 ) -> np.ndarray:
     """Σ_a λ_ia ∇²e_a at each point (n_p, 6+n, 6+n), central differences of J J_ξ, made PSD.
 
-    ``lam`` (n_p, 6); a point whose λ are all zero gets a zero block.
+    ``lam`` (n_p, 6); a point whose λ are all zero gets a zero block; ``free`` as in
+    :func:`ee_hessians`.
     """
     n_p, m = xi.shape
     out = np.zeros((n_p, m, m))
@@ -337,8 +358,10 @@ def ee_curvature(
     for i in range(n_p):
         if not np.any(lam[i] != 0.0):
             continue
-        H = np.empty((m, m))
-        for j in range(m):
+        H = np.zeros((m, m))
+        for j in range(3, m):
+            if not free[j]:
+                continue
             xp = xi[i].copy()
             xm = xi[i].copy()
             xp[j] += eps

@@ -171,6 +171,10 @@ class TrajoptPlanner(KinematicPlanner):
             # is locked once q1 turns, docs/trajopt.md "Warm start"); the SQP restores the task
             xi = xi.copy()
             xi[:, _HELD] = problem.xi0[_HELD]
+            # the vehicle moved so that the end-effector's position is the reference's again
+            ref = problem.trajectory.evaluate_many(problem.start_time + c1.time).position
+            for k in range(xi.shape[0]):
+                xi[k, :3] += ref[k] - self.model.end_effector_pose(xi[k])[1]
         S = problem.spline.matrix(c1.time, 0)
         A, b = problem.equalities
         n = S.shape[1]

@@ -228,6 +228,10 @@ class TrajoptProblem:
         else:
             self.eta_sd = None
         self._dyn = dynamics_arrays(model)
+        # the coordinates a step may move: the roll is held at every control point (the
+        # equalities), so its derivatives are never needed
+        self._free = np.ones(m, dtype=bool)
+        self._free[_ROLL] = False
         self._b_pinv = np.ascontiguousarray(model.thrusters.B_pinv)
         # F = B⁺(τ − δ): the constant disturbance wrench's share of the effort
         self._disturbance_effort = self._b_pinv @ self.disturbance
@@ -405,7 +409,7 @@ class TrajoptProblem:
         m = self.size
         lam = multipliers.reshape(self.n_points, self.rows_per_point)[:, :6] / self.ee_tol
         a = self._dyn
-        curvature = ee_curvature(xi, np.ascontiguousarray(lam), a.mount_rotation,
+        curvature = ee_curvature(xi, np.ascontiguousarray(lam), self._free, a.mount_rotation,
                                  a.mount_position, a.dh)  # fmt: skip
         # block (j, k) of point i: w0[i, j] w0[i, k] C_i (np.kron(outer(w0_i, w0_i), C_i))
         blocks = np.einsum("pj,pab,pk->pjakb", self._w0, curvature, self._w0, optimize=True)
@@ -455,11 +459,13 @@ class TrajoptProblem:
              lam[:, 6 + r : 6 + r + m] / self.v_max,
              lam[:, 6 + r + m : 6 + r + 2 * m] / self.a_max], axis=1,
         )  # fmt: skip
-        B = point_hessians(xi, xd, xdd, np.ascontiguousarray(c), self._b_pinv, *self._dyn)
+        B = point_hessians(xi, xd, xdd, np.ascontiguousarray(c), self._free, self._b_pinv,
+                            *self._dyn)  # fmt: skip
         B += 2.0 * ew[:, None, None] * np.einsum("pay,paz->pyz", df, df)
         a = self._dyn
         lam_e = np.ascontiguousarray(lam[:, :6] / self.ee_tol)
-        B[:, :m, :m] += ee_hessians(xi, lam_e, a.mount_rotation, a.mount_position, a.dh)
+        B[:, :m, :m] += ee_hessians(xi, lam_e, self._free, a.mount_rotation, a.mount_position,
+                                    a.dh)  # fmt: skip
         w, v = np.linalg.eigh(B)
         B = np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
         # y = W x_local with W = [w0 ⊗ I; w1 ⊗ I; w2 ⊗ I]: block (j, k) of WᵀBW is
@@ -520,7 +526,8 @@ class TrajoptProblem:
         s = self.settings
         rho = s.proximal_weight if proximal is None else float(proximal)
         xi, xd, xdd = self._kinematics(x)
-        f, z, zd, df, dz, dzd = point_values_and_jacobians(xi, xd, xdd, self._b_pinv, *self._dyn)
+        f, z, zd, df, dz, dzd = point_values_and_jacobians(xi, xd, xdd, self._free, self._b_pinv,
+                                                           *self._dyn)  # fmt: skip
         f = f - self._disturbance_effort
         e, jee = self._ee(xi, True)
         assert jee is not None
