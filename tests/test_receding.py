@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from uvms_opt.exceptions import ParameterError
+from uvms_opt.planning.tasks import Configuration
 from uvms_opt.planning.trajopt import (
     RecedingSettings,
     TrajoptPlanner,
@@ -116,15 +117,25 @@ def test_a_rejected_update_keeps_the_window_and_says_why():
     assert rh.status_note().startswith("rhc: 1 of 1 updates rejected (max_iterations first")
 
 
-def test_past_the_window_the_reference_stops_and_says_so():
-    # every update rejected: the first 2 s window runs out at t = 2 s
-    _, _, _, _, rh = _horizon(window=2.0, max_iterations=1, accept="optimal")
+def test_past_the_window_the_reference_goes_on_and_says_so():
+    # every update rejected: the first 2 s window runs out at t = 2 s; past it the loop
+    # gets the window's continuation (closed-loop inverse kinematics of the task)
+    _, model, _, _, rh = _horizon(window=2.0, max_iterations=1, accept="optimal")
     states = [rh.reference(k, float(rh.time[k]), np.zeros(9)) for k in range(rh.time.size)]
     assert [u.accepted for u in rh.updates] == [True, False, False, False, False, False, False]
     assert states[100].status == rh.updates[4].status != "ok"  # an update's period: its own
-    assert states[99].status == "ok" and states[101].status == "window_exhausted"
-    np.testing.assert_array_equal(states[101].xi, rh.window.xi[-1])
-    np.testing.assert_array_equal(states[101].zeta, 0.0)
+    assert states[99].status == "ok"
+    assert {p.status for p in states[101:]} - {u.status for u in rh.updates} == {"window_exhausted"}
+    # no jump in ξ_d at the window's end (two periods apart), ζ_d within a few cm/s
+    # (the continuation's task velocity is re-solved), and on the end-effector path to
+    # 1 mm after it
+    assert np.abs(states[101].xi - states[99].xi).max() < 0.02
+    assert np.abs(states[101].zeta - states[99].zeta).max() < 0.05
+    planner = rh.planner
+    for k in (101, 150, 200):
+        conf = Configuration.of(model, states[k].xi)
+        assert np.linalg.norm(planner.primary.compute_error(conf, float(rh.time[k]))[:3]) < 1e-3
+    np.testing.assert_array_equal(states[150].zeta_dot, 0.0)
 
 
 @pytest.mark.parametrize(

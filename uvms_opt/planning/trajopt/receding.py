@@ -48,7 +48,8 @@ the reference is sampled from the current window's spline.
   ``max_iterations`` or ``infeasible``, or ``task_violated``,
   ``clearance_violated``, ``diverged``): the run is then degraded. The
   periods between the updates are ``ok`` from an accepted window,
-  ``window_exhausted`` past its end (ξ_d held, ζ_d = ζ̇_d = 0). Every update
+  ``window_exhausted`` past its end (ξ_d, ζ_d from the warm start's
+  continuation of the window, ζ̇_d = 0; :meth:`RecedingHorizon._continued`). Every update
   is an :class:`UpdateRecord` in :attr:`RecedingHorizon.updates`.
 """
 
@@ -154,7 +155,7 @@ class RecedingSettings:
 
     window: float = 4.0
     period: int = 25
-    max_iterations: int = 10
+    max_iterations: int = 5
     min_window: float = 1.0
     disturbance: str = "end_effector"
     accept: str = "feasible"
@@ -437,6 +438,7 @@ class RecedingHorizon:
         self._keep = np.array([c for c in range(self.xi0.size) if c != _ROLL])
         self._errors = (0.0, 0.0)
         self._hull = HullGeometry.of(self.model)
+        self._tail: tuple[_Window, np.ndarray, float, np.ndarray] | None = None
         record, window, candidate = self._solve(
             0, 0.0, self.xi0, np.zeros_like(self.xi0), None, (0.0, np.zeros_like(self.xi0)),
             None, planner.settings,
@@ -451,8 +453,8 @@ class RecedingHorizon:
 
         The period of an update carries its status (``ok`` if accepted, else
         why); the others the window's (``ok`` unless the first window was
-        rejected); past the window's end ``window_exhausted`` with ξ_d held
-        at its last sample and ζ_d = ζ̇_d = 0.
+        rejected); past the window's end ``window_exhausted``, ξ_d and ζ_d from
+        the window's continuation (:meth:`_continued`), ζ̇_d = 0.
         """
         from ...sim.components import PlannedState  # local: sim imports planning
 
@@ -465,9 +467,10 @@ class RecedingHorizon:
         w = self.window
         j = round((t - w.start) / self.dt)
         if j >= w.time.size:
-            zero = np.zeros_like(w.xi[-1])
-            self._last_xi = w.xi[-1]
-            return PlannedState(w.xi[-1], zero, zero, status or "window_exhausted")
+            xi, xi_dot = self._continued(t)
+            self._last_xi = xi
+            zeta = self.model.state_transform(xi) @ xi_dot
+            return PlannedState(xi, zeta, np.zeros_like(zeta), status or "window_exhausted")
         self._last_xi = w.xi[j]
         return PlannedState(w.xi[j], w.zeta[j], w.zeta_dot[j], status or w.status)
 
@@ -531,10 +534,13 @@ class RecedingHorizon:
     def _update(self, k: int, t: float) -> str:
         """Re-optimize from the reference state at t with the mean δ̂ since the last update."""
         old = self.window
-        tau = np.array([t - old.start])
-        sl = old.problem.spline
-        c = old.control
-        state = [sl.evaluate(c, tau, order)[0] for order in (0, 1, 2)]
+        if t > old.end + 1e-9:  # past its end: from the continuation the loop was handed
+            xi, xi_dot = self._continued(t)
+            state = [xi, xi_dot, np.zeros_like(xi)]
+        else:
+            tau = np.array([t - old.start])
+            sl = old.problem.spline
+            state = [sl.evaluate(old.control, tau, order)[0] for order in (0, 1, 2)]
         disturbance = self._estimate()
         self._deltas.clear()
         xi_ddot = state[2] if self.settings.continuity == "acceleration" else None
@@ -543,6 +549,30 @@ class RecedingHorizon:
         if window is not None:
             self.window = window
         return record.status
+
+    def _continued(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(ξ, ξ̇) (6+n,) at t past the window's end: the continuation of :meth:`_shifted`.
+
+        Integrated one planning period at a time from the window's end (kept
+        between calls), so that a run whose updates are rejected keeps
+        following the end-effector task instead of stopping.
+        """
+        w = self.window
+        if self._tail is None or self._tail[0] is not w:
+            osl = w.problem.spline
+            end = np.array([osl.duration])
+            xi0 = osl.evaluate(w.control, end, 0)[0].copy()
+            rate = osl.evaluate(w.control, end, 1)[0][self._keep]
+            self._tail = (w, xi0, w.end, rate)
+        _, xi, t_k, rate = self._tail
+        while t_k < t - 1e-9:
+            h = min(self.dt, t - t_k)
+            decay = math.exp(-(t_k - w.end) / _NULL_DECAY)
+            xi = xi + h * self._extension_rate(xi, t_k, decay * rate)
+            t_k += h
+        self._tail = (w, xi, t_k, rate)
+        decay = math.exp(-(t_k - w.end) / _NULL_DECAY)
+        return xi, self._extension_rate(xi, t_k, decay * rate)
 
     def _window_length(self, t: float) -> float:
         s = self.settings
