@@ -30,6 +30,7 @@ from ..exceptions import ParameterError
 from ..model.uvms import UVMSModel
 from ..planning.config import PlannerConfig
 from ..planning.hqp import HierarchicalPlanner, build_hqp_planner
+from ..planning.hqp.reuse import FreeSolutions
 from ..planning.planner import KinematicPlanner, Plan, build_planner, integrate_configuration
 from ..planning.trajectories import Trajectory
 from ..registry import Registry
@@ -259,6 +260,20 @@ PLAN_CACHE_SIZE = 16
 """How many offline plans :func:`cached_plan` keeps (the most recently used)."""
 
 
+FREE_SOLUTIONS = FreeSolutions()
+"""The online HQP's δ̂-free step solutions, kept for this process's runs
+(:mod:`~uvms_opt.planning.hqp.reuse`)."""
+
+
+def _digest(inputs: object) -> bytes | None:
+    """SHA-256 of ``inputs`` pickled; None when they cannot be pickled (then nothing is kept)."""
+    try:
+        blob = pickle.dumps(inputs, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, TypeError, AttributeError, ValueError):
+        return None
+    return hashlib.sha256(blob).digest()
+
+
 def cached_plan(model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
                 duration: float | None, plan: Plan | None = None,
                 extra: object = None) -> Plan | None:  # fmt: skip
@@ -275,15 +290,10 @@ def cached_plan(model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
     are never cached. A hit is a copy of the plan it keeps: the same numbers
     as planning again.
     """
-    try:
-        blob = pickle.dumps(
-            (model.params, model.options, config, np.asarray(xi0, dtype=float), duration,
-             extra),
-            protocol=pickle.HIGHEST_PROTOCOL,
-        )  # fmt: skip
-    except (pickle.PicklingError, TypeError, AttributeError, ValueError):
+    key = _digest((model.params, model.options, config, np.asarray(xi0, dtype=float), duration,
+                   extra))  # fmt: skip
+    if key is None:
         return None
-    key = hashlib.sha256(blob).digest()
     with _PLANS_LOCK:  # runs in threads (a dask worker's) share the plans
         if plan is not None:
             _PLANS[key] = copy.deepcopy(plan)
@@ -353,6 +363,10 @@ def _online_hqp(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> Refere
     """Hierarchical QP over c1's tasks ([planner.hqp]); a step per period, from its own plan."""
     config = replace(scenario.planner, variant="c1")
     planner = build_hqp_planner(model, config, scenario.hqp, xi0=xi0)
+    key = _digest((model.params, model.options, config, scenario.hqp,
+                   np.asarray(xi0, dtype=float), planner.dt))  # fmt: skip
+    if key is not None:
+        planner.reuse_free_solutions(FREE_SOLUTIONS, key)
     return OnlineHQP(planner, xi0, scenario.duration)
 
 

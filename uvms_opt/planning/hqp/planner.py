@@ -41,6 +41,7 @@ from ..tasks import (
 from .checks import check_levels, check_limits
 from .inputs import as_real, refused_step, screen
 from .plan import HQPPlan, _Log
+from .reuse import FreeSolutions, delta_free
 from .settings import HQPSettings, SolverSettings, hqp_metric
 from .shipped import shipped_stack
 from .solve import HQPResult, ProblemObserver, _worst, solve_stack
@@ -170,6 +171,7 @@ class HierarchicalPlanner(KinematicPlanner):
         self._box_labels = tuple(labels[i] for i in self.index)
         self._log: _Log | None = None
         self._helpers: tuple[EffortGradientTask, HoldingTask] | None = None
+        self._reuse: tuple[FreeSolutions, bytes] | None = None
 
     @property
     def variant(self) -> str:
@@ -309,8 +311,31 @@ class HierarchicalPlanner(KinematicPlanner):
             result = refused_step(self.level_names, self.index, self.model.n_dof, invalid,
                                   zeta_prev)  # fmt: skip
         else:
-            result = self._solve(Configuration.of(self.model, xi), t, zeta_prev, delta_hat)
+            conf = Configuration.of(self.model, xi)
+            result = None
+            if self._reuse is not None:
+                free, key = self._reuse
+                zp = self._zero if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
+                dh = self._zero if delta_hat is None else np.asarray(delta_hat, dtype=float)
+                result = free.step(self, key, conf, t, zp, dh)
+            if result is None:
+                result = self._solve(conf, t, zeta_prev, delta_hat)
         return result.zeta, result
+
+    def reuse_free_solutions(self, free: FreeSolutions, key: bytes) -> bool:
+        """Let :meth:`step` reuse the δ̂-free solutions ``free`` keeps (:mod:`.reuse`).
+
+        ``key`` names everything the steps depend on besides (t, ξ, ζ_prev, δ̂):
+        the model, the settings, the trajectory (the caller's digest). Only a
+        :func:`~.reuse.delta_free` planner is set up; the return says whether
+        this one was. The steps' ζ_d are the same whether a solution is found
+        kept or computed.
+        """
+        if not delta_free(self):
+            self._reuse = None
+            return False
+        self._reuse = (free, bytes(key))
+        return True
 
     def run(self, xi0: np.ndarray | None = None, duration: float | None = None) -> HQPPlan:
         """Plan offline (as :meth:`~..planner.KinematicPlanner.run`), with per-step outcomes.
