@@ -282,6 +282,9 @@ def summarize_setting(
         out[f"{k}_minus_{REFERENCE}"] = paired(
             [ra[i][k] for i in common], [rb[i][k] for i in common], seed=seed + 10 + j
         )
+    for k in ("max_thrust_demand", "max_torque_demand"):  # which bound a setting leaves
+        vals = [r[k] for r in done if r[k] is not None and math.isfinite(r[k])]
+        out[f"{k}_median"] = float(np.median(vals)) if vals else None
     messages = sorted({r["message"] for r in rows if r["status"] != "ok" and r["message"]})
     out["messages"] = messages[:3]
     return out

@@ -34,7 +34,8 @@ def test_the_front_keeps_exactly_the_non_dominated_points(pareto):
 def _rows(label, energy, iae, within=True, start=0):
     return [
         {"index": start + i, "method": label, "status": "ok", "message": "", "energy": e,
-         "iae_pos": a, "within_bounds": within}
+         "iae_pos": a, "within_bounds": within, "max_thrust_demand": 40.0 + i,
+         "max_torque_demand": 2.0 if within else 3.5}
         for i, (e, a) in enumerate(zip(energy, iae, strict=True))
     ]  # fmt: skip
 
@@ -64,6 +65,8 @@ def test_the_target_needs_less_energy_no_worse_iae_and_the_bounds(pareto):
     by = {e["label"]: e for e in rec["settings"]}
     assert by["proposed_a"]["energy_ratio"] == pytest.approx(0.6)
     assert by["proposed_d"]["bounds_held"] == 0.0 and not by["proposed_d"]["in_target"]
+    assert by["proposed_d"]["max_torque_demand_median"] == 3.5  # the bound it leaves
+    assert by["proposed_a"]["max_thrust_demand_median"] == 42.0
     # the front ignores the bounds: d (half the energy, the same IAE) dominates every other
     assert rec["pareto_front"] == ["proposed_d"] and not by["proposed_a"]["on_front"]
     text = render_pareto(rec)

@@ -33,6 +33,8 @@ def render_pareto(record: dict[str, Any]) -> str:
         [
             f"`{e['label']}`", e["description"], _ci(e["energy"], 0), pct(e["energy_ratio"], 1),
             _ci(e["iae_pos"], 3), pct(e["iae_pos_ratio"], 1), pct(e["bounds_held"], 1),
+            f"{fixed(e.get('max_thrust_demand_median'), 1)} / "
+            f"{fixed(e.get('max_torque_demand_median'), 2)}",
             str(e["failures"]), ", ".join(f"{k} {v}" for k, v in e["statuses"].items()),
             "yes" if e["on_front"] else "", "yes" if e["in_target"] else "",
         ]
@@ -40,7 +42,8 @@ def render_pareto(record: dict[str, Any]) -> str:
     ]  # fmt: skip
     body = table(
         ["setting", "planner change", "median energy [N²·s] (95 % CI)", f"vs {ref}",
-         "median IAE_pos [m·s] (95 % CI)", f"vs {ref}", "bounds held", "failed", "statuses",
+         "median IAE_pos [m·s] (95 % CI)", f"vs {ref}", "bounds held",
+         "peak demand N / N·m (median)", "failed", "statuses",
          "front", "target"],
         rows,
     )  # fmt: skip
