@@ -12,6 +12,8 @@ default ``[planner.rhc]`` (and ``[planner.trajopt]``):
 2. The closed loop ``proposed_rhc`` (the proposed controller's δ̂): the same
    numbers of its updates, the run's status and wall time, and its energy and
    IAE_pos beside ``proposed_trajopt`` and ``proposed_c2`` on the same scenario.
+3. The budget's trade-off: the closed loop again with ``max_iterations`` 3 and
+   10 and with ``period`` 50 (the rest the defaults).
 """
 
 import argparse
@@ -128,6 +130,39 @@ def closed_loop() -> dict[str, Any]:
     return row
 
 
+SWEEP = ({"max_iterations": 3}, {"max_iterations": 10}, {"period": 50})
+
+
+def sweep() -> list[dict[str, Any]]:
+    """Part 3 (module docstring)."""
+    rows = []
+    for changes in SWEEP:
+        scenario = load(SCENARIO, {"planner": {"rhc": changes}})
+        method = build_method(scenario, "rhc")
+        t0 = time.perf_counter()
+        result = method.run()
+        elapsed = time.perf_counter() - t0
+        settings = RecedingSettings.from_table(scenario.table["planner"]["rhc"])
+        row = _update_times(method.source.updates, settings.period * scenario.dt)
+        del row["per_update"]
+        m = metrics(result)
+        row.update(
+            {
+                "changes": changes,
+                "status": result.status,
+                "message": result.message,
+                "run_wall_s": elapsed,
+                "energy": m["energy"],
+                "iae_pos": m["iae_pos"],
+            }
+        )
+        _print(f"closed loop {changes}", row)
+        print(f"  run {result.status}; energy {m['energy']:.0f}, IAE_pos {m['iae_pos']:.4f}",
+              flush=True)  # fmt: skip
+        rows.append(row)
+    return rows
+
+
 def markdown(record: dict[str, Any]) -> str:
     """The results as a page."""
     m = record["machine"]
@@ -164,6 +199,21 @@ def markdown(record: dict[str, Any]) -> str:
     ]
     for name, o in c["others"].items():
         lines.append(f"| {name} | {o['status']} | {o['energy']:.0f} | {o['iae_pos']:.4f} |")
+    lines += [
+        "",
+        "## The budget's trade-off (closed loop, the rest the defaults)",
+        "",
+        "| change | run | accepted | median it | median s | p90 s | worst s | budget s | "
+        "over | energy N²s | IAE_pos m·s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in record["sweep"]:
+        lines.append(
+            f"| {r['changes']} | {r['status']} | {r['n_accepted']} of {r['n_updates']} | "
+            f"{r['iterations_median']:g} | {r['update_median_s']:.3f} | {r['update_p90_s']:.3f} | "
+            f"{r['update_max_s']:.3f} | {r['budget_s']:.3f} | {r['n_over_budget']} | "
+            f"{r['energy']:.0f} | {r['iae_pos']:.4f} |"
+        )
     lines.append("")
     return "\n".join(lines)
 
@@ -179,6 +229,7 @@ def main() -> int:
     record = {
         "command": COMMAND, "machine": machine_info(), "pinned": pinned,
         "load_average": load_average, "offline": offline(), "closed_loop": closed_loop(),
+        "sweep": sweep(),
     }  # fmt: skip
     if args.save:
         out = Path(__file__).parent / "results"
