@@ -14,9 +14,10 @@ speed-ups (before / after of each pair), which a shared, noisy machine spoils
 far less than two benchmark runs one after the other. The two versions'
 metrics are compared too (``same`` in the table: every metric but the
 timings equal). ``--save`` writes ``benchmarks/results/runs_ab.{json,md}`` (with ``--cold-plans``:
-``runs_ab_cold.*``). The after-version keeps its recent closed-form plans
-(``uvms_opt.sim.components.cached_plan``): its timed runs reuse the plan of
-the untimed one, as the draws of a campaign do; ``--cold-plans`` clears them
+``runs_ab_cold.*``). The after-version keeps its recent offline plans
+(``uvms_opt.sim.components.cached_plan``) and its online HQP's δ̂-free
+solutions (``FREE_SOLUTIONS``): its timed runs reuse those of the untimed
+one, as the draws of a campaign do; ``--cold-plans`` clears both
 before each of its runs, so that every run plans again as a first run does.
 The first run compiles each copy's kernels (about a minute each);
 ``--workdir`` keeps them for the next run.
@@ -104,8 +105,10 @@ def main() -> int:
     )
     from uvms_opt.sim.compare import parse_method
 
-    # the after-version's kept closed-form plans (None where it has none)
-    plans = getattr(importlib.import_module(f"{new.__name__}.sim.components"), "_PLANS", None)
+    # the after-version's kept offline plans and online HQP solutions (None where it has none)
+    components = importlib.import_module(f"{new.__name__}.sim.components")
+    plans = getattr(components, "_PLANS", None)
+    free = getattr(components, "FREE_SOLUTIONS", None)
 
     after = args.after or "the working tree"
     print(f"before {args.before}, after {after} ({workdir})", flush=True)
@@ -121,8 +124,10 @@ def main() -> int:
 
             def run_b(s: Any = sc_b, p: str = planner, c: str = controller,
                       a: str = allocator) -> Any:  # fmt: skip
-                if plans is not None and args.cold_plans:
-                    plans.clear()  # plan again, as a run on a new scenario does
+                if args.cold_plans:  # plan again, as a run on a new scenario does
+                    for kept in (plans, free):
+                        if kept is not None:
+                            kept.clear()
                 return sim_b.simulate(s, p, c, a)
 
             res_a, res_b = run_a(), run_b()  # untimed: compilation, warm-up
@@ -165,7 +170,8 @@ def _save(rows: list[dict[str, Any]], args: argparse.Namespace, after: str) -> N
         f"Whole runs, `{meta['command']}` (before {args.before}, after {after}, "
         f"{args.repeats} paired runs per method, one core; "
         + ("each after-run plans again" if args.cold_plans
-           else "the after-version's closed-form plan kept from the untimed run")
+           else "the after-version's offline plans and online HQP solutions kept from the "
+           "untimed run")
         + ").",
         "",
         "| scenario | method | before µs/period | after µs/period | speed-up (median of pairs) "
