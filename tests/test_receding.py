@@ -47,7 +47,7 @@ def _payload_estimate(model, xi, weight):
 @pytest.fixture(scope="module")
 def run_with_payload():
     """Two updates (k = 25, 50) fed a payload's δ̂; the windows before and after each."""
-    scenario, model, _, _, rh = _horizon()
+    scenario, model, _, _, rh = _horizon(disturbance="end_effector")
     weight = scenario.plant.payload_net_weight
     windows, states, delta = [rh.window], [], np.zeros(9)
     for k in range(51):
@@ -165,6 +165,17 @@ def test_a_window_an_update_cannot_land_in_is_refused():
     with pytest.raises(ParameterError) as info:
         simulate(scenario, "rhc")
     assert "planner.rhc.window: must be ≥ period · dt + min_window = 1.5 [s]" in str(info.value)
+
+
+def test_generalized_holds_the_mean_estimate_since_the_last_update():
+    _, model, xi0, _, rh = _horizon(window=2.0)  # the default reading
+    assert rh.settings.disturbance == "generalized"
+    d = _payload_estimate(model, xi0, 9.81) + np.r_[0.0, 0.0, 3.0, np.zeros(6)]
+    for k in range(26):  # k = 0 is handed δ̂ = 0 (no estimate yet); 1 … 25 are d
+        rh.reference(k, float(rh.time[k]), np.zeros(9) if k == 0 else d)
+    u = rh.updates[1]
+    assert u.step == 25 and u.ee_force_down == 0.0
+    np.testing.assert_allclose(u.disturbance, d, atol=1e-12)
 
 
 def test_disturbance_split_reads_a_payload_as_its_weight():

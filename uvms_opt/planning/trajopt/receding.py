@@ -18,16 +18,16 @@ the reference is sampled from the current window's spline.
 - **The disturbance.** δ̂ (6+n,) [N, N·m] is the IDC estimate of
   δ = M*ζ̇ + n* − τ in generalized coordinates (docs/model.md §9) at the
   configuration it was estimated at; the window predicts the effort
-  F = B⁺(M*ζ̇ + n* − δ(ξ)) along *its* configurations. ``disturbance =
-  "end_effector"`` (default) reads δ̂ as the holding task does (docs/model.md
-  §8): a force at the end-effector, constant in NED, f_E = (J_{p,q}ᵀ)⁺ δ̂_q from
-  δ̂'s joint rows at the reference state; its vertical component is carried
-  through the window like a payload's net weight (a point force at the
-  end-effector, so J_p(ξ)ᵀ f_E at each configuration of the window), and the
-  rest, δ̂ − J_pᵀ [0, 0, f_z], is held constant in generalized coordinates.
-  ``"generalized"`` holds all of δ̂ constant; ``"none"`` ignores it (the
-  nominal model). δ̂ is the mean of the estimates received since the last
-  update (the loop passes the estimate of the period before).
+  F = B⁺(M*ζ̇ + n* − δ) along *its* configurations. ``disturbance =
+  "generalized"`` (default) holds the mean of the estimates since the last
+  update constant in generalized coordinates. ``"end_effector"`` reads each
+  estimate as the holding task does (docs/model.md §8): a force at the
+  end-effector, constant in NED, f_E = (J_{p,q}ᵀ)⁺ δ̂_q from δ̂'s joint rows at
+  the reference state of its period; the mean vertical component f_z is
+  carried through the window like a payload's net weight (J_p(ξ)ᵀ [0, 0, f_z]
+  at each configuration of the window), the mean rest δ̂ − J_pᵀ [0, 0, f_z]
+  held constant. ``"none"`` ignores δ̂ (the nominal model). The loop passes
+  the estimate of the period before.
 - **The warm start**: the previous window's spline over the new one — its
   control points copied where the knots line up, else its samples fitted in
   least squares with the new equalities kept — continued past its end by
@@ -90,7 +90,7 @@ __all__ = [
     "update_summary",
 ]
 
-DISTURBANCE_MODELS = ("end_effector", "generalized", "none")
+DISTURBANCE_MODELS = ("generalized", "end_effector", "none")
 """How δ̂ enters a window (module docstring)."""
 ACCEPT = ("optimal", "feasible")
 """Which updates replace the window (module docstring)."""
@@ -157,7 +157,7 @@ class RecedingSettings:
     period: int = 25
     max_iterations: int = 5
     min_window: float = 1.0
-    disturbance: str = "end_effector"
+    disturbance: str = "generalized"
     accept: str = "feasible"
     feasibility_tolerance: float = 1e-3
     continuity: str = "velocity"
@@ -263,6 +263,9 @@ class UpdateRecord:
         ``disturbance = "end_effector"``).
     message
         The SQP's message, or why the window was rejected.
+    disturbance
+        δ_rest (6+n,) [N, N·m], the wrench the window held constant (the mean
+        δ̂ with ``generalized``; what f_z leaves of it with ``end_effector``).
     """
 
     step: int
@@ -280,6 +283,7 @@ class UpdateRecord:
     predicted_energy: float
     ee_force_down: float
     message: str = ""
+    disturbance: tuple[float, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """The record as a dict."""
@@ -619,7 +623,7 @@ class RecedingHorizon:
             max_error_position=float(self._errors[0]),
             max_error_orientation=float(self._errors[1]),
             predicted_energy=result.evaluation.predicted_energy, ee_force_down=f_z,
-            message=message,
+            message=message, disturbance=tuple(float(v) for v in rest),
         )  # fmt: skip
         self.updates.append(record)
         return record, (window if accepted else None), window
