@@ -50,7 +50,7 @@ class TrajoptPlan(Plan):
     predicted_energy
         ∫‖F‖² dt over the samples (trapezoid) [N²·s].
     warm_start_energy
-        The same of the c1 warm start (its spline fit, at the collocation points,
+        The same of the warm start (its spline fit, at the collocation points,
         Simpson) [N²·s] — beside :attr:`collocation_energy`, the optimum's.
     collocation_energy
         Simpson's Σ w_i ‖F_i‖² at the collocation points of the optimum [N²·s].
@@ -60,7 +60,7 @@ class TrajoptPlan(Plan):
         (mass [kg], net weight [N]) the plan's dynamics carry.
     hull_clearance, warm_start_clearance
         The least clearance of each link and of the payload from the hull
-        over the plan and over its c1 warm start [m] (:mod:`.clearance`; the
+        over the plan and over the c1 plan it warm-starts from [m] (:mod:`.clearance`; the
         plan's full record in :attr:`~..planner.Plan.clearance`).
     """
 

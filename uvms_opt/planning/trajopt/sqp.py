@@ -191,7 +191,7 @@ class SQPResult:
 
 
 def _solve_piqp(qp: QPSubproblem) -> tuple[str, np.ndarray | None, np.ndarray, np.ndarray, int]:
-    """PIQP called directly: the rows two-sided (``lower ≤ L d ≤ upper``), the multistage KKT solver.
+    """PIQP called directly: the rows two-sided (``lower ≤ L d ≤ upper``), a banded factorization.
 
     The horizon's QP is banded (each point couples four control points), which
     PIQP's ``sparse_multistage`` factorization exploits; with the rows
