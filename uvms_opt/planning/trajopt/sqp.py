@@ -190,6 +190,20 @@ class SQPResult:
         return self.status == "optimal"
 
 
+_PIQP_KEPT: list[tuple[Any, ...]] = []
+"""The last PIQP solver and what it was set up with, ``(P, q, L, A, b, rows, solver)``: the
+objects themselves, held so that none is freed while kept, matched by identity."""
+
+
+def _kept_piqp(qp: QPSubproblem) -> Any | None:
+    """The kept PIQP solver if it was set up with ``qp``'s P, q, L, A, b and rows, else None."""
+    if not _PIQP_KEPT:
+        return None
+    P, q, L, A, b, rows, solver = _PIQP_KEPT[0]
+    same = P is qp.P and q is qp.q and L is qp.L and A is qp.A and b is qp.b
+    return solver if same and np.array_equal(rows, qp.rows) else None
+
+
 def _solve_piqp(qp: QPSubproblem) -> tuple[str, np.ndarray | None, np.ndarray, np.ndarray, int]:
     """PIQP called directly: the rows two-sided (``lower ≤ L d ≤ upper``), a banded factorization.
 
@@ -203,17 +217,26 @@ def _solve_piqp(qp: QPSubproblem) -> tuple[str, np.ndarray | None, np.ndarray, n
     import piqp
 
     i = qp.row_index
-    L = qp.L[i].tocsc()
     options = BACKEND_OPTIONS["piqp"]
     result, status = None, "failed"
+    kept = _kept_piqp(qp)
     for kkt in ("sparse_multistage", "sparse_ldlt"):
-        solver = piqp.SparseSolver()
-        solver.settings.eps_abs = options["eps_abs"]
-        solver.settings.eps_rel = options["eps_rel"]
-        solver.settings.kkt_solver = getattr(piqp.KKTSolver, kkt)
-        solver.setup(qp.P, qp.q, qp.A, qp.b, L, qp.lower[i], qp.upper[i])
+        if kept is not None and kkt == "sparse_multistage":
+            # the same P, q, L, A, b and rows as the last solve (a second-order correction
+            # moves only the bounds): PIQP's update keeps the setup of its factorization
+            solver = kept
+            solver.update(h_l=qp.lower[i], h_u=qp.upper[i])
+        else:
+            solver = piqp.SparseSolver()
+            solver.settings.eps_abs = options["eps_abs"]
+            solver.settings.eps_rel = options["eps_rel"]
+            solver.settings.kkt_solver = getattr(piqp.KKTSolver, kkt)
+            solver.setup(qp.P, qp.q, qp.A, qp.b, qp.L[i].tocsc(), qp.lower[i], qp.upper[i])
         code = solver.solve()
         result = solver.result
+        _PIQP_KEPT.clear()
+        if kkt == "sparse_multistage":
+            _PIQP_KEPT.append((qp.P, qp.q, qp.L, qp.A, qp.b, qp.rows.copy(), solver))
         if code == piqp.Status.PIQP_SOLVED:
             status = "solved"
             break
@@ -224,9 +247,10 @@ def _solve_piqp(qp: QPSubproblem) -> tuple[str, np.ndarray | None, np.ndarray, n
     iterations = int(result.info.iter)
     if status != "solved":
         return status, None, np.zeros(qp.h.size), np.zeros(qp.b.size), iterations
-    z = np.concatenate([np.asarray(result.z_u, float), np.asarray(result.z_l, float)])
-    y = np.asarray(result.y, float) if qp.b.size else np.zeros(0)
-    return status, np.asarray(result.x, float), z, y, iterations
+    # copies: a kept solver's next solve may write over its result
+    z = np.concatenate([np.array(result.z_u, float), np.array(result.z_l, float)])
+    y = np.array(result.y, float) if qp.b.size else np.zeros(0)
+    return status, np.array(result.x, float), z, y, iterations
 
 
 def solve_qp(qp: QPSubproblem, backend: str) -> QPOutcome:
