@@ -18,6 +18,7 @@ default ``[planner.rhc]`` (and ``[planner.trajopt]``):
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 import warnings
@@ -169,7 +170,7 @@ def markdown(record: dict[str, Any]) -> str:
     lines = [
         "# Receding horizon (planner rhc): time per update against its budget",
         "",
-        f"Command: `{record['command']}`  ",
+        f"Command: `{record['command']}` at revision {record['revision']}  ",
         f"Machine: {m['cpu']}, {m['cores']} cores, pinned to one: {record['pinned']}, "
         f"Python {m['python']}; load average at the start {record['load_average']}  ",
         f"Scenario: the shipped `{SCENARIO}` (30 s); `[planner.rhc]` "
@@ -218,6 +219,23 @@ def markdown(record: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _revision() -> str:
+    """The git revision benchmarked, ``+dirty`` if the package's files differ from it."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+
+        def git(*args: str) -> str:
+            out = subprocess.run(["git", *args], cwd=root, check=True, capture_output=True,
+                                 text=True)  # fmt: skip
+            return out.stdout.strip()
+
+        rev = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--", "uvms_opt")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return rev + ("+dirty" if dirty else "")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--save", action="store_true", help="write benchmarks/results/rhc.*")
@@ -227,7 +245,7 @@ def main() -> int:
     load_average = [round(v, 2) for v in os.getloadavg()]
     build_method(load(SCENARIO, {"duration": 1.0}), "rhc").run()  # compile, untimed
     record = {
-        "command": COMMAND, "machine": machine_info(), "pinned": pinned,
+        "command": COMMAND, "revision": _revision(), "machine": machine_info(), "pinned": pinned,
         "load_average": load_average, "offline": offline(), "closed_loop": closed_loop(),
         "sweep": sweep(),
     }  # fmt: skip
