@@ -17,8 +17,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from ...model.dynamics import inverse_dynamics
-from ...model.kinematics import end_effector_jacobian, frame_poses, state_transform
+from ...model.dynamics import _newton_euler, inverse_dynamics
+from ...model.kinematics import end_effector_jacobian, frame_poses, relative_poses, state_transform
 from ...model.uvms import UVMSModel
 
 __all__ = [
@@ -215,6 +215,43 @@ def _weighted(
 
 
 @njit(cache=True)
+def _weighted_at(
+    y: np.ndarray,
+    rel_r: np.ndarray,
+    rel_p: np.ndarray,
+    c: np.ndarray,
+    b_pinv: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> float:
+    """:func:`_weighted` with the arm's relative poses of ``y[0][6:]`` given (the same numbers).
+
+    The poses depend on the joints alone, so a perturbation of any other
+    coordinate reuses them (what :func:`inverse_dynamics` computes first).
+    """
+    xi, xd, xdd = y[0], y[1], y[2]
+    jx = state_transform(xi)
+    jp = state_transform(xi + _EPS_TIME * xd)
+    jm = state_transform(xi - _EPS_TIME * xd)
+    zeta = jx @ xd
+    zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
+    zero = np.zeros(3)
+    tau = _newton_euler(
+        xi, zeta, zeta_dot, zero, zero, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
+        D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+    f = b_pinv @ tau
+    r, m = f.size, zeta.size
+    return float(c[:r] @ f + c[r : r + m] @ zeta + c[r + m :] @ zeta_dot)
+
+
+@njit(cache=True)
 def point_hessians(
     xi: np.ndarray,
     xd: np.ndarray,
@@ -263,19 +300,37 @@ def point_hessians(
                 k += 1
     out = np.zeros((n_p, 3 * m, 3 * m))
     single = np.empty(n_c)
+    # the arm's relative poses: at the point, and with a joint coordinate a of ξ perturbed
+    # (joint[a] ≥ 0 its index among the joints), computed once per point and reused
+    joint = np.full(n_c, -1, dtype=np.int64)
+    for a in range(n_c):
+        if grp[a] == 0 and idx[a] >= 6:
+            joint[a] = idx[a] - 6
+    n_q = m - 6
     for i in range(n_p):
         c = weights[i]
         if not np.any(c != 0.0):
             continue
         base = np.empty((3, m))
         base[0], base[1], base[2] = xi[i], xd[i], xdd[i]
-        s0 = _weighted(base, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
-                       restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+        r0, p0 = relative_poses(base[0][6:], mount_rotation, mount_position, dh)
+        rq = np.empty((n_q, r0.shape[0], 3, 3))
+        pq = np.empty((n_q, p0.shape[0], 3))
+        for j in range(n_q):
+            q = base[0][6:].copy()
+            q[j] += h
+            rq[j], pq[j] = relative_poses(q, mount_rotation, mount_position, dh)
+        s0 = _weighted_at(base, r0, p0, c, b_pinv, I_rb, I_a, restoring, D_quadratic, D_lift,
+                          link_hydro, rho, strips)  # fmt: skip
         for a in range(n_c):
             y = base.copy()
             y[grp[a], idx[a]] += h
-            single[a] = _weighted(y, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
-                                  restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+            if joint[a] >= 0:
+                ra, pa = rq[joint[a]], pq[joint[a]]
+            else:
+                ra, pa = r0, p0
+            single[a] = _weighted_at(y, ra, pa, c, b_pinv, I_rb, I_a, restoring, D_quadratic,
+                                     D_lift, link_hydro, rho, strips)  # fmt: skip
         for a in range(n_c):
             for b in range(a, n_c):
                 ga, gb = grp[a], grp[b]
@@ -284,8 +339,16 @@ def point_hessians(
                 y = base.copy()
                 y[ga, idx[a]] += h
                 y[gb, idx[b]] += h
-                sab = _weighted(y, c, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
-                                restoring, D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+                if joint[a] >= 0 and joint[b] >= 0:
+                    rab, pab = relative_poses(y[0][6:], mount_rotation, mount_position, dh)
+                elif joint[a] >= 0:
+                    rab, pab = rq[joint[a]], pq[joint[a]]
+                elif joint[b] >= 0:
+                    rab, pab = rq[joint[b]], pq[joint[b]]
+                else:
+                    rab, pab = r0, p0
+                sab = _weighted_at(y, rab, pab, c, b_pinv, I_rb, I_a, restoring, D_quadratic,
+                                   D_lift, link_hydro, rho, strips)  # fmt: skip
                 v = (sab - single[a] - single[b] + s0) / (h * h)
                 ra, rb = ga * m + idx[a], gb * m + idx[b]
                 out[i, ra, rb] = v
