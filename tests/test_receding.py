@@ -222,3 +222,19 @@ def test_proposed_rhc_runs_through_the_harness_and_repeats_from_its_record(tmp_p
     assert again.method == "proposed_rhc"
     for key in ("iae_pos", "iae_ori", "energy", "max_thrust"):
         assert metrics(again)[key] == pytest.approx(rec["metrics"][key], rel=1e-12), key
+
+
+def test_proposed_rhc_in_a_campaign_and_each_row_repeats(tmp_path):
+    from uvms_opt.campaign import SerialExecutor, run_campaign
+    from uvms_opt.io import read_json
+
+    short = {"duration": 1.5, "planner": {"rhc": {"window": 1.5, "min_window": 0.5}}}
+    res = run_campaign(load(LINE4S, short), ["proposed_rhc"], 2, SerialExecutor(), tmp_path,
+                       seed=3)  # fmt: skip
+    assert res.n_run == 2
+    for row in res.rows:
+        assert row["method"] == "proposed_rhc" and row["status"] == "ok", row
+        path = tmp_path / "runs" / f"{row['index']:05d}_{row['method']}.json"
+        assert read_json(path)["components"]["planner"] == "rhc"
+        again = metrics(simulate(load(path), "rhc"))
+        assert again["energy"] == row["energy"] and again["iae_pos"] == row["iae_pos"]
