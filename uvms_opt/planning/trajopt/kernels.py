@@ -165,6 +165,8 @@ def point_values_and_jacobians(
             base[0], base[1], base[2], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
             restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
+        # the arm's relative poses at the point: reused by every perturbation but a joint's
+        r0, p0 = relative_poses(base[0][6:], mount_rotation, mount_position, dh)
         for a in range(3):
             for j in range(m):
                 if not free[j] or (a == 0 and j < 3):
@@ -173,14 +175,24 @@ def point_values_and_jacobians(
                 minus = base.copy()
                 plus[a, j] += _EPS
                 minus[a, j] -= _EPS
-                fp, zp, zdp = _one(
-                    plus[0], plus[1], plus[2], b_pinv, mount_rotation, mount_position, dh,
-                    I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
-                )  # fmt: skip
-                fm, zm, zdm = _one(
-                    minus[0], minus[1], minus[2], b_pinv, mount_rotation, mount_position, dh,
-                    I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
-                )  # fmt: skip
+                if a == 0 and j >= 6:
+                    fp, zp, zdp = _one(
+                        plus[0], plus[1], plus[2], b_pinv, mount_rotation, mount_position, dh,
+                        I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                    )  # fmt: skip
+                    fm, zm, zdm = _one(
+                        minus[0], minus[1], minus[2], b_pinv, mount_rotation, mount_position,
+                        dh, I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                    )  # fmt: skip
+                else:
+                    fp, zp, zdp = _one_at(
+                        plus[0], plus[1], plus[2], r0, p0, b_pinv, I_rb, I_a, restoring,
+                        D_quadratic, D_lift, link_hydro, rho, strips,
+                    )  # fmt: skip
+                    fm, zm, zdm = _one_at(
+                        minus[0], minus[1], minus[2], r0, p0, b_pinv, I_rb, I_a, restoring,
+                        D_quadratic, D_lift, link_hydro, rho, strips,
+                    )  # fmt: skip
                 col = a * m + j
                 df[i, :, col] = (fp - fm) / (2.0 * _EPS)
                 dz[i, :, col] = (zp - zm) / (2.0 * _EPS)
@@ -215,6 +227,41 @@ def _weighted(
 
 
 @njit(cache=True)
+def _one_at(
+    xi: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    rel_r: np.ndarray,
+    rel_p: np.ndarray,
+    b_pinv: np.ndarray,
+    I_rb: np.ndarray,
+    I_a: np.ndarray,
+    restoring: np.ndarray,
+    D_quadratic: np.ndarray,
+    D_lift: np.ndarray,
+    link_hydro: np.ndarray,
+    rho: float,
+    strips: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_one` with the arm's relative poses of ``xi[6:]`` given (the same numbers).
+
+    The poses depend on the joints alone, so a perturbation of any other
+    coordinate reuses them (what :func:`inverse_dynamics` computes first).
+    """
+    jx = state_transform(xi)
+    jp = state_transform(xi + _EPS_TIME * xd)
+    jm = state_transform(xi - _EPS_TIME * xd)
+    zeta = jx @ xd
+    zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
+    zero = np.zeros(3)
+    tau = _newton_euler(
+        xi, zeta, zeta_dot, zero, zero, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
+        D_lift, link_hydro, rho, strips,
+    )  # fmt: skip
+    return b_pinv @ tau, zeta, zeta_dot
+
+
+@njit(cache=True)
 def _weighted_at(
     y: np.ndarray,
     rel_r: np.ndarray,
@@ -230,25 +277,11 @@ def _weighted_at(
     rho: float,
     strips: int,
 ) -> float:
-    """:func:`_weighted` with the arm's relative poses of ``y[0][6:]`` given (the same numbers).
-
-    The poses depend on the joints alone, so a perturbation of any other
-    coordinate reuses them (what :func:`inverse_dynamics` computes first).
-    """
-    xi, xd, xdd = y[0], y[1], y[2]
-    jx = state_transform(xi)
-    jp = state_transform(xi + _EPS_TIME * xd)
-    jm = state_transform(xi - _EPS_TIME * xd)
-    zeta = jx @ xd
-    zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
-    zero = np.zeros(3)
-    tau = _newton_euler(
-        xi, zeta, zeta_dot, zero, zero, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
-        D_lift, link_hydro, rho, strips,
-    )  # fmt: skip
-    f = b_pinv @ tau
-    r, m = f.size, zeta.size
-    return float(c[:r] @ f + c[r : r + m] @ zeta + c[r + m :] @ zeta_dot)
+    """cᵀ[F; ζ; ζ̇] at y = [ξ, ξ̇, ξ̈] (3, 6+n), the relative poses given (:func:`_one_at`)."""
+    f, z, zd = _one_at(y[0], y[1], y[2], rel_r, rel_p, b_pinv, I_rb, I_a, restoring,
+                       D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
+    r, m = f.size, z.size
+    return float(c[:r] @ f + c[r : r + m] @ z + c[r + m :] @ zd)
 
 
 @njit(cache=True)
