@@ -13,7 +13,8 @@ default ``[planner.rhc]`` (and ``[planner.trajopt]``):
    numbers of its updates, the run's status and wall time, and its energy and
    IAE_pos beside ``proposed_trajopt`` and ``proposed_c2`` on the same scenario.
 3. The budget's trade-off: the closed loop again with ``max_iterations`` 3 and
-   10 and with ``period`` 50 (the rest the defaults).
+   10 and with ``period`` 50 (the rest the defaults); the first ten rejected
+   updates of each are kept in the record (``rejected``).
 """
 
 import argparse
@@ -145,7 +146,7 @@ def sweep() -> list[dict[str, Any]]:
         elapsed = time.perf_counter() - t0
         settings = RecedingSettings.from_table(scenario.table["planner"]["rhc"])
         row = _update_times(method.source.updates, settings.period * scenario.dt)
-        del row["per_update"]
+        row["rejected"] = [u for u in row.pop("per_update") if not u["accepted"]][:10]
         m = metrics(result)
         row.update(
             {

@@ -101,9 +101,6 @@ _FIELD = "planner.rhc"
 _ROLL = 3
 _FREE_ROW = 1e6
 """|bound| of a lifted row (:func:`_free_start_rows`), in scaled units."""
-_REFIT = 0
-"""How many of the previous window's last control points are refitted, not copied
-(:meth:`RecedingHorizon._aligned`)."""
 _SPLIT_RCOND = 0.05
 """Relative cut-off of J_{p,q}'s singular values in :func:`disturbance_split`."""
 _NULL_DECAY = 0.5
@@ -724,7 +721,7 @@ class RecedingHorizon:
         if abs(j0 - round(j0)) > 1e-6 or abs(sl.h - osl.h) > 1e-9 * osl.h:
             return None
         j0 = round(j0)
-        n_c = min(osl.n_points - j0 - _REFIT, sl.n_points)
+        n_c = min(osl.n_points - j0, sl.n_points)
         if n_c < 3:
             return None
         return np.array(old.control[j0 : j0 + n_c], dtype=float)
