@@ -283,16 +283,35 @@ _BAD_OUT = {
 
 @pytest.mark.parametrize("command", list(_BAD_OUT))
 @pytest.mark.parametrize("where", ["a file", "inside a file"])
-def test_a_bad_out_fails_at_once_and_writes_nothing(tmp_path, capsys, command, where):
-    import time
+def test_a_bad_out_fails_at_once_and_writes_nothing(
+    tmp_path, capsys, monkeypatch, command, where
+):
+    import uvms_opt.cli.common as common
+    from uvms_opt.planning.planner import KinematicPlanner
+    from uvms_opt.sim.method import Method
 
+    refused = []
+    real = common.OutputFolder
+
+    def checked(*args, **kwargs):  # the out check, recorded when it refuses
+        try:
+            return real(*args, **kwargs)
+        except Exception as exc:
+            refused.append(exc)
+            raise
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("work began before --out was checked")
+
+    monkeypatch.setattr(common, "OutputFolder", checked)
+    monkeypatch.setattr(Method, "run", no_work)
+    monkeypatch.setattr(KinematicPlanner, "run", no_work)
     afile = tmp_path / "taken"
     afile.write_text("keep")
     out = afile if where == "a file" else afile / "sub"
     before = sorted(p.name for p in tmp_path.iterdir())
-    t0 = time.perf_counter()
     assert main([*_BAD_OUT[command], "--out", str(out)]) == 2
-    assert time.perf_counter() - t0 < 1.0
+    assert len(refused) == 1  # refused by the out check itself, before any run or plan
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uvms-opt: error: out: "), err
     assert "Traceback" not in err[0]
