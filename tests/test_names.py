@@ -1,7 +1,6 @@
 """Names are names: a scenario's or a method's name never becomes a path (issue 15)."""
 
 import os
-import time
 
 import pytest
 
@@ -45,15 +44,19 @@ def _toml_string(name: str) -> str:
 @pytest.mark.parametrize(
     "name", ["../../escape", "ABSOLUTE", "a/b", "x" * 300, "a\x00b"], ids=lambda n: n[:12]
 )
-def test_a_path_as_scenario_name_is_refused_before_the_run(tmp_path, capsys, name):
+def test_a_path_as_scenario_name_is_refused_before_the_run(tmp_path, capsys, monkeypatch, name):
+    from uvms_opt.sim.method import Method
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the run began before the name was checked")
+
+    monkeypatch.setattr(Method, "run", no_run)
     if name == "ABSOLUTE":
         name = str(tmp_path / "escape")
     src = tmp_path / "s.toml"
     src.write_text(f'name = {_toml_string(name)}\nbase = "line"\nduration = 3\n')
     out = tmp_path / "out"
-    t0 = time.perf_counter()
-    assert main(["simulate", "--scenario", str(src), "--out", str(out)]) == 2
-    assert time.perf_counter() - t0 < 5.0  # refused at load, not after the simulation
+    assert main(["simulate", "--scenario", str(src), "--out", str(out)]) == 2  # at load
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uvms-opt: error: name: "), err
