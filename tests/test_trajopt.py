@@ -144,6 +144,8 @@ def test_declared_payload_defaults_to_the_scenario_and_scales_its_weight():
         ("knot_spacing", -1.0, "planner.trajopt.knot_spacing: must be in [0.05, 5]"),
         ("actuator_margin", 1.0, "planner.trajopt.actuator_margin"),
         ("backend", "cplex", "planner.trajopt.backend"),
+        ("hessian", "newton", "planner.trajopt.hessian: expected one of ['exact', 'gauss_newton']"),
+        ("warm_start", "c2", "planner.trajopt.warm_start: expected one of"),
         ("max_iterations", 2.5, "planner.trajopt.max_iterations"),
         ("payload_mass", float("nan"), "planner.trajopt.payload_mass"),
         ("v_max", [1.0, 2.0], "planner.trajopt.v_max"),
@@ -154,6 +156,30 @@ def test_bad_settings_are_refused_at_load_naming_the_field(key, value, needle):
     with pytest.raises(ParameterError) as info:
         load("line", {"planner": {"trajopt": {key: value}}})
     assert needle in str(info.value)
+
+
+def test_the_heading_held_warm_start_holds_psi_and_q1_and_keeps_the_task():
+    planner = _planner()
+    problem = planner.problem(duration=2.0)
+    ev = problem.evaluate(planner.warm_start(problem))
+    xi0 = problem.xi0
+    np.testing.assert_allclose(ev.xi[:, 5:7], np.broadcast_to(xi0[5:7], (ev.xi.shape[0], 2)),
+                               atol=1e-9)  # fmt: skip
+    # the vehicle moved so that the end-effector follows the reference (to the spline's
+    # fit, 0.25 mm as c1's own; held without the move it is 10.7 mm off)
+    assert np.abs(ev.ee_error[:, :3]).max() < 1e-3
+    c1 = _planner(settings=TrajoptSettings(warm_start="c1"))
+    problem_c1 = c1.problem(duration=2.0)
+    assert np.abs(problem_c1.evaluate(c1.warm_start(problem_c1)).xi[:, 5]).max() > 1e-3
+
+
+def test_each_hessian_and_warm_start_reaches_the_same_kkt_point(short_plan):
+    # Gauss–Newton needs 43 iterations here, more than the default 40
+    for settings in (TrajoptSettings(hessian="gauss_newton", max_iterations=80),
+                     TrajoptSettings(warm_start="c1")):  # fmt: skip
+        plan = _planner(settings=settings).run()
+        assert plan.sqp_status == "optimal", (settings, plan.message)
+        assert plan.collocation_energy == pytest.approx(short_plan.collocation_energy, rel=1e-3)
 
 
 def test_registered_as_a_planner_and_a_method_name():

@@ -28,8 +28,11 @@ interval k. Constraints, every row scaled to be dimensionless:
   given and predicts the effort with a disturbance wrench δ: F = B⁺(M*ζ̇ + n* − δ).
 
 :meth:`TrajoptProblem.subproblem` linearizes them at x into the sparse QP of
-one SQP iteration (:class:`QPSubproblem`): Gauss–Newton Hessian ``2 JᵀJ``
-(banded: each point couples four control points) plus ``ρ I``.
+one SQP iteration (:class:`QPSubproblem`), its Hessian by ``settings.hessian``:
+the Lagrangian's, convexified per point (``"exact"``,
+:meth:`TrajoptProblem._lagrangian_hessian`), or Gauss–Newton's ``2 JᵀJ`` with
+the end-effector rows' curvature (``"gauss_newton"``); banded either way (each
+point couples four control points), plus ``ρ I``.
 """
 
 from __future__ import annotations
@@ -520,8 +523,9 @@ class TrajoptProblem:
         """The evaluation at x and the QP of the SQP step from x (module docstring).
 
         ``proximal`` is ρ (default the settings'); ``multipliers`` (n_rows,),
-        the previous QP's λ, add the end-effector rows' curvature to P
-        (:meth:`_curvature_matrix`).
+        the previous QP's λ, weigh the constraint rows' curvature in P
+        (:meth:`_lagrangian_hessian` with ``hessian = "exact"``, else the
+        end-effector rows' alone, :meth:`_curvature_matrix`).
         """
         s = self.settings
         rho = s.proximal_weight if proximal is None else float(proximal)
