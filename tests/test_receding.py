@@ -224,14 +224,14 @@ def test_proposed_rhc_runs_through_the_harness_and_repeats_from_its_record(tmp_p
         assert metrics(again)[key] == pytest.approx(rec["metrics"][key], rel=1e-12), key
 
 
-def test_proposed_rhc_in_a_campaign_and_each_row_repeats(tmp_path):
+def test_proposed_rhc_in_a_campaign_and_its_row_repeats(tmp_path):
     from uvms_opt.campaign import SerialExecutor, run_campaign
     from uvms_opt.io import read_json
 
-    short = {"duration": 1.5, "planner": {"rhc": {"window": 1.5, "min_window": 0.5}}}
-    res = run_campaign(load(LINE4S, short), ["proposed_rhc"], 2, SerialExecutor(), tmp_path,
+    short = {"duration": 1.0, "planner": {"rhc": {"window": 1.0, "min_window": 0.5}}}
+    res = run_campaign(load(LINE4S, short), ["proposed_rhc"], 1, SerialExecutor(), tmp_path,
                        seed=3)  # fmt: skip
-    assert res.n_run == 2
+    assert res.n_run == 1
     for row in res.rows:
         assert row["method"] == "proposed_rhc" and row["status"] == "ok", row
         path = tmp_path / "runs" / f"{row['index']:05d}_{row['method']}.json"

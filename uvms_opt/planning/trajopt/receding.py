@@ -42,15 +42,17 @@ the reference is sampled from the current window's spline.
   at an iterate that keeps every bound other than the end-effector task's
   (effort, ζ, ζ̇, q, θ, clearance) within ``feasibility_tolerance`` — and the
   window sampled at the planning period keeps the end-effector task within
-  the trajopt settings' sample limits (1 mm, 0.1°) and the hull clearance.
-  An accepted update's period is ``ok``; a rejected one keeps the previous
-  window and its period carries why (the SQP's status, e.g.
-  ``max_iterations`` or ``infeasible``, or ``task_violated``,
-  ``clearance_violated``, ``diverged``): the run is then degraded. The
-  periods between the updates are ``ok`` from an accepted window,
-  ``window_exhausted`` past its end (ξ_d, ζ_d from the warm start's
-  continuation of the window, ζ̇_d = 0; :meth:`RecedingHorizon._continued`). Every update
-  is an :class:`UpdateRecord` in :attr:`RecedingHorizon.updates`.
+  the trajopt settings' sample limits (1 mm, 0.1°) and every body out of
+  the hull. An accepted update's period is ``ok`` (``clearance_margin``
+  if a sample comes within the clearance margin, which the problem keeps at
+  its collocation points only: the run is then degraded, as a trajopt plan
+  is); a rejected one keeps the previous window and its period carries why
+  (the SQP's status, e.g. ``max_iterations`` or ``infeasible``, or
+  ``task_violated``, ``clearance_violated``, ``diverged``): the run is then
+  degraded. The periods between the updates are ``ok`` from an accepted
+  window, ``window_exhausted`` past its end (ξ_d, ζ_d from the warm start's
+  continuation of the window, ζ̇_d = 0; :meth:`RecedingHorizon._continued`).
+  Every update is an :class:`UpdateRecord` in :attr:`RecedingHorizon.updates`.
 """
 
 from __future__ import annotations
@@ -783,10 +785,13 @@ class RecedingHorizon:
                 f"rhc: the sampled window leaves the end-effector task by "
                 f"{1e3 * e_pos:.3f} mm, {e_deg:.3f} deg"
             )  # fmt: skip
-        hull = hull_clearance(self.model, window.xi, ts.clearance_margin, window.time,
-                              self._hull).violations()  # fmt: skip
-        if hull:
+        clearance = hull_clearance(self.model, window.xi, ts.clearance_margin, window.time,
+                                   self._hull)  # fmt: skip
+        hull = clearance.violations()
+        if hull and clearance.minimum < 0.0:  # a body inside the hull: rejected
             return False, "clearance_violated", "rhc: hull clearance: " + ", ".join(hull)
+        if hull:  # within the margin between the points only: kept, the period says so
+            return True, "clearance_margin", "rhc: hull clearance: " + ", ".join(hull)
         return True, "ok", result.message
 
 
