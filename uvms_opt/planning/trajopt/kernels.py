@@ -19,12 +19,14 @@ from numba import njit
 
 from ...model.dynamics import _newton_euler, inverse_dynamics
 from ...model.kinematics import end_effector_jacobian, frame_poses, relative_poses, state_transform
+from ...model.rotations import attitude_error
 from ...model.uvms import UVMSModel
 
 __all__ = [
     "DynamicsArrays",
     "dynamics_arrays",
     "ee_curvature",
+    "ee_errors",
     "point_hessians",
     "point_values",
     "point_values_and_jacobians",
@@ -423,6 +425,34 @@ def ee_hessians(
             H[j] = lam[i] @ ((jp - jm) / (2.0 * eps))
         out[i] = 0.5 * (H + H.T)
     return out
+
+
+@njit(cache=True)
+def ee_errors(
+    xi: np.ndarray,
+    ref_position: np.ndarray,
+    ref_rotation: np.ndarray,
+    jacobian: bool,
+    mount_rotation: np.ndarray,
+    mount_position: np.ndarray,
+    dh: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """e_E at every point (n_p, 6) [m, rad] and, if ``jacobian``, J J_ξ (n_p, 6, 6+n).
+
+    e_E = [p_E − p_Ed; 2 vec q(R_E R_Edᵀ)] (docs/model.md §8) against the
+    reference's positions (n_p, 3) and rotations (n_p, 3, 3); without
+    ``jacobian`` the second array is empty, (0, 6, 6+n).
+    """
+    n_p, m = xi.shape
+    e = np.empty((n_p, 6))
+    jac = np.zeros((n_p if jacobian else 0, 6, m))
+    for i in range(n_p):
+        rot, pos = frame_poses(xi[i], mount_rotation, mount_position, dh)
+        e[i, :3] = pos[-1] - ref_position[i]
+        e[i, 3:] = attitude_error(rot[-1], ref_rotation[i])
+        if jacobian:
+            jac[i] = end_effector_jacobian(rot, pos) @ state_transform(xi[i])
+    return e, jac
 
 
 @njit(cache=True)

@@ -42,7 +42,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ...model.rotations import attitude_error
 from ...model.uvms import UVMSModel
 from ..tasks.coordination import CoordinationTask
 from ..tasks.step import actuator_scaling
@@ -51,6 +50,7 @@ from .clearance import HullGeometry, clearance_rows
 from .kernels import (
     dynamics_arrays,
     ee_curvature,
+    ee_errors,
     ee_hessians,
     point_hessians,
     point_values,
@@ -391,16 +391,13 @@ class TrajoptProblem:
         )
 
     def _ee(self, xi: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """e_E at every point (n_p, 6) and ∂e_E/∂ξ (n_p, 6, 6+n)."""
-        e = np.empty((self.n_points, 6))
-        jac = np.zeros((self.n_points, 6, self.size)) if jacobian else None
-        for i in range(self.n_points):
-            rot, pos, J = self.model.pose_and_jacobian(xi[i])
-            e[i, :3] = pos - self.ref_position[i]
-            e[i, 3:] = attitude_error(rot, self.ref_rotation[i])
-            if jac is not None:
-                jac[i] = J @ self.model.state_transform(xi[i])
-        return e, jac
+        """e_E at every point (n_p, 6) and ∂e_E/∂ξ (n_p, 6, 6+n) (:func:`.kernels.ee_errors`)."""
+        a = self._dyn
+        e, jac = ee_errors(np.ascontiguousarray(xi, dtype=float),
+                           np.ascontiguousarray(self.ref_position, dtype=float),
+                           np.ascontiguousarray(self.ref_rotation, dtype=float),
+                           jacobian, a.mount_rotation, a.mount_position, a.dh)  # fmt: skip
+        return e, (jac if jacobian else None)
 
     def _curvature_matrix(self, xi: np.ndarray, multipliers: np.ndarray) -> sp.csr_matrix:
         """The end-effector rows' share of the Lagrangian's Hessian, convexified, (n_x, n_x).
