@@ -18,6 +18,8 @@ writes ``benchmarks/results/trajopt.json`` and ``.md``). Four parts:
    and the predicted energy against the warm start's.
 4. The shipped 30 s line with each Hessian and each warm start, up to 250
    iterations: status, iterations, wall and CPU time, objective.
+5. The shipped circle with each warm start (exact Hessian, up to 80
+   iterations): the same.
 """
 
 import argparse
@@ -49,8 +51,8 @@ TARGET_S, AIM_S = 10.0, 2.0
 COMMAND = "python benchmarks/bench_trajopt.py --save"
 
 
-def _planner(changes=None, settings=None):
-    scenario = load("line", changes or {})
+def _planner(changes=None, settings=None, name="line"):
+    scenario = load(name, changes or {})
     payload = (scenario.plant.payload_mass, scenario.plant.payload_net_weight)
     return build_trajopt_planner(nominal_model(scenario), scenario.planner, settings, payload)
 
@@ -197,13 +199,14 @@ def shipped_line() -> dict[str, Any]:
     return row
 
 
-def variants() -> list[dict[str, Any]]:
-    """Part 4 (module docstring)."""
+def variants(name: str = "line", hessians=("exact", "gauss_newton"), iterations=250):
+    """Part 4 (module docstring); part 5 on ``name = "circle"``."""
     rows = []
-    for hessian in ("exact", "gauss_newton"):
+    for hessian in hessians:
         for warm in ("c1_heading_held", "c1"):
-            settings = TrajoptSettings(hessian=hessian, warm_start=warm, max_iterations=250)
-            planner = _planner(settings=settings)
+            settings = TrajoptSettings(hessian=hessian, warm_start=warm,
+                                       max_iterations=iterations)  # fmt: skip
+            planner = _planner(settings=settings, name=name)
             t0, c0 = time.perf_counter(), time.process_time()
             plan = planner.run()
             elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -218,7 +221,7 @@ def variants() -> list[dict[str, Any]]:
                 "objective_at_40": plan.iterations[min(39, len(plan.iterations) - 1)].objective,
             }  # fmt: skip
             rows.append(row)
-            print(f"30 s line, {hessian:12s} from {warm:15s}: {plan.sqp_status} after "
+            print(f"{name}, {hessian:12s} from {warm:15s}: {plan.sqp_status} after "
                   f"{row['iterations']} iterations, {elapsed:.1f} s ({cpu:.1f} s CPU), "
                   f"objective {last.objective:.2f}", flush=True)  # fmt: skip
     return rows
@@ -277,22 +280,27 @@ def markdown(record: dict[str, Any]) -> str:
         f"max violation {s['max_violation']:.2e}; sampled end-effector error "
         f"{s['max_error_position_mm']:.3f} mm, {s['max_error_orientation_deg']:.4f} deg.",
         "",
-        "## The 30 s line per Hessian and warm start (up to 250 iterations)",
-        "",
-        "| hessian | warm start | SQP status | iterations | wall s | CPU s | QP s | "
-        "objective | objective at 40 | energy N²s | stationarity | max violation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]  # fmt: skip
-    for r in record["variants"]:
-        lines.append(
-            f"| {r['hessian']} | {r['warm_start']} | {r['sqp_status']} | {r['iterations']} | "
-            f"{r['planning_time_s']:.1f} | {r['cpu_time_s']:.1f} | {r['qp_time_s']:.1f} | "
-            f"{r['objective']:.2f} | {r['objective_at_40']:.1f} | "
-            f"{r['collocation_energy']:.1f} | {r['kkt_stationarity']:.1e} | "
-            f"{r['max_violation']:.1e} |"
-        )
-    lines.append("")
+    header = ["| hessian | warm start | SQP status | iterations | wall s | CPU s | QP s | "
+              "objective | objective at 40 | energy N²s | stationarity | max violation |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    titles = {"variants": "The 30 s line per Hessian and warm start (up to 250 iterations)",
+              "circle": "The circle per warm start (exact Hessian, up to 80 iterations)"}
+    for key, title in titles.items():
+        lines += [f"## {title}", "", *header]
+        lines += [_variant_row(r) for r in record.get(key, [])]
+        lines.append("")
     return "\n".join(lines)
+
+
+def _variant_row(r: dict[str, Any]) -> str:
+    return (
+        f"| {r['hessian']} | {r['warm_start']} | {r['sqp_status']} | {r['iterations']} | "
+        f"{r['planning_time_s']:.1f} | {r['cpu_time_s']:.1f} | {r['qp_time_s']:.1f} | "
+        f"{r['objective']:.2f} | {r['objective_at_40']:.1f} | "
+        f"{r['collocation_energy']:.1f} | {r['kkt_stationarity']:.1e} | "
+        f"{r['max_violation']:.1e} |"
+    )
 
 
 def main() -> int:
@@ -312,6 +320,7 @@ def main() -> int:
         "command": COMMAND, "machine": machine_info(), "pinned": pinned,
         "load_average": load_average, "backends": backends, "sqp": sqp_per_backend(solved_all),
         "line": shipped_line(), "variants": variants(),
+        "circle": variants("circle", ("exact",), 80),
         "target": {"planning_time_s": TARGET_S, "aim_s": AIM_S},
     }  # fmt: skip
     if args.save:
