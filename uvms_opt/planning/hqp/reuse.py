@@ -29,13 +29,12 @@ same numbers whoever computed it, and a step's ζ_d is either :math:`ζ_f`
 from __future__ import annotations
 
 import threading
-from collections import OrderedDict
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
-from ..limits.actuator import ActuatorLimit, _forces_and_rows
+from ..limits.actuator import _forces_and_rows
 from ..limits.fused import FusedLimits
 from ..tasks import EndEffectorTask, RegularizationTask, RollTask
 from ..tasks.coordination import ClosedFormCoordinationTask, CoordinationTask
@@ -78,11 +77,9 @@ def delta_free(planner: HierarchicalPlanner) -> bool:
 
 
 @njit(cache=True)
-def _rows_hold(G: np.ndarray, h: np.ndarray, wide: np.ndarray, x: np.ndarray) -> bool:
-    """``G x ≤ h`` on every row, and no row widened."""
+def _within(G: np.ndarray, h: np.ndarray, x: np.ndarray) -> bool:
+    """``G x ≤ h`` on every row (exactly: no tolerance)."""
     for i in range(G.shape[0]):
-        if wide[i]:
-            return False
         s = 0.0
         for j in range(G.shape[1]):
             s += G[i, j] * x[j]
@@ -116,7 +113,7 @@ class FreeSolutions:
 
     def __init__(self, size: int = 20_000) -> None:
         self.size = int(size)
-        self._kept: OrderedDict[bytes, _Entry] = OrderedDict()
+        self._kept: dict[bytes, _Entry] = {}  # insertion order: the oldest goes first
         self._lock = threading.Lock()  # runs in threads (a dask worker's) share it
         self.hits = 0
         self.misses = 0
@@ -145,46 +142,63 @@ class FreeSolutions:
         state's bytes are appended here. ``planner`` must be :func:`delta_free`
         and ``delta_hat`` finite (the caller's checks).
         """
-        from .solve import solve_stack
-        from .stack import build_task_stack
-
         fused = planner._fused
         if planner.observer is not None or fused is None or fused.limits is not planner.limits:
             return None  # every QP to be seen, or the limits replaced: step by step
         k = b"".join((key, np.float64(t).tobytes(), conf.xi.tobytes(), zeta_prev.tobytes()))
-        with self._lock:
-            entry = self._kept.get(k)
-            if entry is not None:
-                self._kept.move_to_end(k)
+        entry = self._kept.get(k)
         if entry is None:
-            step = planner.step_context(conf, t, zeta_prev, None)  # δ̂ = 0: rows dropped below
-            stack = build_task_stack(step, planner._stack, planner._fused, planner._box_labels)
-            free = stack._replace(G=np.zeros((0, stack.lb.shape[0])), h=np.zeros(0),
-                                  row_labels=(), widened=())  # fmt: skip
-            result = solve_stack(free, planner.solver, free.anchor, planner.observer)
-            result.zeta.setflags(write=False)  # shared by the runs that reuse it
-            if fused._actuator is None:
-                entry = _Entry(result, np.zeros((0, 0)), np.zeros(0), stack.coordinates)
-            else:  # what the rows need, computed for the stack already
-                entry = _Entry(result, step.mass_matrix, step.bias_forces, stack.coordinates)
-            with self._lock:
-                self._kept[k] = entry
-                while len(self._kept) > self.size:
-                    self._kept.popitem(last=False)
-                self.misses += 1
-        else:
-            with self._lock:
-                self.hits += 1
-        if entry.result.status != "optimal":
-            return None
+            return self._solve(planner, fused, k, conf, t, zeta_prev, delta_hat)
+        self.hits += 1
+        result = entry.result
         a = fused._actuator
+        if result.status != "optimal":
+            return None
         if a is None:  # no actuator rows: δ̂ enters nowhere
-            return entry.result
-        assert isinstance(a, ActuatorLimit)
-        _, _, _, G, h, wide, _ = _forces_and_rows(
+            return result
+        _, _, _, G, h, _, widened = _forces_and_rows(
             entry.variables, entry.mass, entry.bias, zeta_prev, delta_hat,
             a.scaling.B_scaled, planner.dt, a.f_lower, a.f_upper, a.headroom,
         )  # fmt: skip
-        if not _rows_hold(G, h, wide, entry.result.zeta.take(entry.variables)):
+        if widened or not _within(G, h, result.zeta.take(entry.variables)):
             return None
-        return entry.result
+        return result
+
+    def _solve(
+        self,
+        planner: HierarchicalPlanner,
+        fused: FusedLimits,
+        k: bytes,
+        conf: Configuration,
+        t: float,
+        zeta_prev: np.ndarray,
+        delta_hat: np.ndarray,
+    ) -> HQPResult | None:
+        """A state not kept: its stack with this δ̂, solved without the actuator rows, kept.
+
+        The stack's rows are this δ̂'s, so the check needs no second evaluation;
+        without them the stack is the same numbers for every δ̂ (nothing else
+        in a δ̂-free stack reads it), so ζ_f is too.
+        """
+        from .solve import solve_stack
+        from .stack import build_task_stack
+
+        step = planner.step_context(conf, t, zeta_prev, delta_hat)
+        stack = build_task_stack(step, planner._stack, fused, planner._box_labels)
+        n_v = stack.lb.shape[0]
+        free = stack._replace(G=np.zeros((0, n_v)), h=np.zeros(0), row_labels=(), widened=())
+        result = solve_stack(free, planner.solver, free.anchor, planner.observer)
+        result.zeta.setflags(write=False)  # shared by the runs that reuse it
+        if fused._actuator is None:
+            entry = _Entry(result, np.zeros((0, 0)), np.zeros(0), stack.coordinates)
+        else:  # what the rows need, computed for the stack already
+            entry = _Entry(result, step.mass_matrix, step.bias_forces, stack.coordinates)
+        with self._lock:
+            self._kept[k] = entry
+            while len(self._kept) > self.size:
+                del self._kept[next(iter(self._kept))]
+            self.misses += 1
+        if result.status != "optimal" or stack.widened:
+            return None
+        x = result.zeta.take(stack.coordinates)
+        return result if _within(stack.G, stack.h, x) else None
