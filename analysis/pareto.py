@@ -66,7 +66,8 @@ BOUNDS_HELD = 0.95  # ... with the bounds held in >= 95 % of the runs
 CONTROLLER_ENTRY = "proposed_c1"  # the tuning file's entry every setting runs under
 BOOT_RESAMPLES = 2000
 TRAJOPT_SWEEP: tuple[tuple[str, str, tuple[float, ...]], ...] = (  # key, tag prefix, values
-    ("coordination_weight", "cw", (1.0, 10.0, 1000.0)),  # default 100 [N²·s per rad²·s]
+    ("coordination_weight", "cw", (1.0, 10.0, 30.0, 1000.0)),  # default 100 [N²·s per rad²·s]
+    ("actuator_margin", "am", (0.2, 0.3)),  # default 0.1 [fraction of each bound]
     ("pitch_limit_deg", "pitch", (10.0, 20.0, 45.0)),  # default 30 [deg]
     ("smoothness_weight", "smooth", (0.1, 10.0)),  # default 1
 )
@@ -290,6 +291,29 @@ def summarize_setting(
     return out
 
 
+CHOICE_RULE = (
+    "among the settings other than the reference whose demand stays within the bounds on "
+    f">= {100 * BOUNDS_HELD:.0f} % of the runs: the least median energy of those with a median "
+    "IAE_pos no worse than the reference's, else the least median IAE_pos"
+)
+
+
+def choose(entries: Sequence[Mapping[str, Any]]) -> str | None:
+    """The setting :data:`CHOICE_RULE` picks (on training draws: the one to evaluate); or None."""
+    held = [
+        e for e in entries
+        if e["label"] != REFERENCE and e["bounds_held"] is not None
+        and e["bounds_held"] >= BOUNDS_HELD and e["energy_ratio"] is not None
+        and e["iae_pos_ratio"] is not None
+    ]  # fmt: skip
+    tracking = [e for e in held if e["iae_pos_ratio"] <= 1.0]
+    if tracking:
+        return str(min(tracking, key=lambda e: e["energy_ratio"])["label"])
+    if held:
+        return str(min(held, key=lambda e: e["iae_pos_ratio"])["label"])
+    return None
+
+
 def build_record(
     scenario: str,
     seed: int,
@@ -356,7 +380,13 @@ def build_record(
             "seed": seed,
             "n": n_draws,
             "indices": f"0..{n_draws - 1}",
-            "what": f"draws 0..{n_draws - 1} of the evaluation campaign's seed {seed} "
+            "what": f"draws 0..{n_draws - 1} of "
+            + (
+                f"the evaluation campaign's seed {seed}"
+                if seed in EVALUATION_SEEDS.values()
+                else f"the training seed {seed} (not an evaluation seed)"
+            )
+            + " "
             "(docs/robustness.md), the same for every setting",
         },
         "controller": {"method": "proposed (IDC with the fuzzy term, the EKF)", **meta},
@@ -376,6 +406,10 @@ def build_record(
             "best_at_no_worse_iae_pos": None if best is None else best["label"],
             "least_energy": None if least is None else least["label"],
         },
+        # on training draws, the setting to evaluate; none is chosen on evaluation draws
+        "choice": None
+        if seed in EVALUATION_SEEDS.values()
+        else {"rule": CHOICE_RULE, "chosen": choose(entries)},
         "pareto_front": [entries[i]["label"] for i in front],
         "notes": list(notes),
         "settings": entries,

@@ -86,3 +86,14 @@ def test_an_unknown_setting_is_refused_with_the_known_ones(pareto):
         pareto.select(settings, "proposed_nonsense")
     kept = pareto.select(settings, "proposed_trajopt")
     assert [s.label for s in kept] == ["proposed_c2", "proposed_trajopt"]
+
+
+def test_the_choice_prefers_held_bounds_then_tracking_then_energy(pareto):
+    def e(label, energy, iae, held):
+        return {"label": label, "energy_ratio": energy, "iae_pos_ratio": iae, "bounds_held": held}
+
+    ref = e("proposed_c2", 1.0, 1.0, 1.0)
+    entries = [ref, e("a", 0.5, 1.2, 1.0), e("b", 0.6, 0.9, 1.0), e("c", 0.4, 0.8, 0.5)]
+    assert pareto.choose(entries) == "b"  # c leaves the bounds; a tracks worse than the reference
+    assert pareto.choose([ref, e("a", 0.5, 1.2, 1.0), e("d", 0.7, 1.1, 0.96)]) == "d"
+    assert pareto.choose([ref, e("c", 0.4, 0.8, 0.5)]) is None
