@@ -62,16 +62,18 @@ def _hqp_table() -> Table:
 
 def _trajopt_spec() -> Spec:
     """The ``[planner.trajopt]`` keys: checked by :class:`~.trajopt.TrajoptSettings`."""
-    from .trajopt.settings import SettingsSpec  # local: planning.trajopt imports this module
+    from .trajopt.settings import TrajoptSettings  # local: planning.trajopt imports this module
+    from .trajopt.table import TableSpec
 
-    return SettingsSpec()
+    return TableSpec(TrajoptSettings, "docs/trajopt.md")
 
 
 def _rhc_spec() -> Spec:
     """The ``[planner.rhc]`` keys: checked by :class:`~.trajopt.RecedingSettings`."""
-    from .trajopt.receding import RecedingSpec  # local: planning.trajopt imports this module
+    from .trajopt.receding import RecedingSettings  # local: planning.trajopt imports this module
+    from .trajopt.table import TableSpec
 
-    return RecedingSpec()
+    return TableSpec(RecedingSettings, "docs/receding.md")
 
 
 PLANNER_TABLE = Table(

@@ -312,14 +312,13 @@ class HierarchicalPlanner(KinematicPlanner):
                                   zeta_prev)  # fmt: skip
         else:
             conf = Configuration.of(self.model, xi)
-            result = None
+            kept = None
             if self._reuse is not None:
                 free, key = self._reuse
                 zp = self._zero if zeta_prev is None else np.asarray(zeta_prev, dtype=float)
                 dh = self._zero if delta_hat is None else np.asarray(delta_hat, dtype=float)
-                result = free.step(self, key, conf, t, zp, dh)
-            if result is None:
-                result = self._solve(conf, t, zeta_prev, delta_hat)
+                kept = free.step(self, key, conf, t, zp, dh)
+            result = kept if kept is not None else self._solve(conf, t, zeta_prev, delta_hat)
         return result.zeta, result
 
     def reuse_free_solutions(self, free: FreeSolutions, key: bytes) -> bool:

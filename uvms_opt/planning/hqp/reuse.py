@@ -68,7 +68,7 @@ def delta_free(planner: HierarchicalPlanner) -> bool:
     for tasks in planner.levels:
         for task in tasks:
             kind = type(task)
-            if kind is RegularizationTask:
+            if kind is RegularizationTask and isinstance(task, RegularizationTask):
                 if task.effort_weight > 0.0:
                     return False
             elif kind not in _DELTA_FREE_TASKS:

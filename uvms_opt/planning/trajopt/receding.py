@@ -59,8 +59,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -69,7 +68,6 @@ import scipy.sparse.linalg as spla
 
 from ...exceptions import ParameterError
 from ...model.uvms import UVMSModel
-from ...schema import Context, Spec
 from ..config import PlannerConfig
 from ..planner import Plan, check_hull_clearance
 from ..tasks import Configuration
@@ -79,13 +77,13 @@ from .planner import TrajoptPlanner
 from .problem import TrajoptProblem
 from .settings import TrajoptSettings
 from .sqp import SQPResult, solve_sqp
+from .table import TableSettings
 
 __all__ = [
     "DISTURBANCE_MODELS",
     "RecedingHorizon",
     "RecedingPlan",
     "RecedingSettings",
-    "RecedingSpec",
     "UpdateRecord",
     "build_receding_horizon",
     "disturbance_split",
@@ -122,7 +120,7 @@ _RANGES: dict[str, tuple[float, float, bool, str]] = {
 
 
 @dataclass(frozen=True)
-class RecedingSettings:
+class RecedingSettings(TableSettings):
     """How the receding horizon re-plans (``[planner.rhc]``).
 
     The window's transcription, weights and bounds are ``[planner.trajopt]``'s.
@@ -151,6 +149,8 @@ class RecedingSettings:
         ``velocity``: a window starts at the reference's ξ and ξ̇ (ξ_d and ζ_d
         continuous); ``acceleration``: at its ξ̈ too (ζ̇_d continuous as well).
     """
+
+    TABLE = _FIELD
 
     window: float = 4.0
     period: int = 25
@@ -197,37 +197,6 @@ class RecedingSettings:
                 f"must be ≥ period · dt + min_window = {need:g} [s] (dt = {dt:g} s), "
                 f"got {self.window!r}",
             )
-
-    @classmethod
-    def from_table(cls, raw: Mapping[str, Any] | None) -> RecedingSettings:
-        """The settings of a ``[planner.rhc]`` table (absent keys: the defaults)."""
-        raw = {} if raw is None else raw
-        if not isinstance(raw, Mapping):
-            raise ParameterError(_FIELD, f"expected a table, got {raw!r}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ParameterError(
-                f"{_FIELD}.{unknown[0]}", f"unknown key; expected one of {sorted(known)}"
-            )
-        return cls(**dict(raw))
-
-    def to_record(self) -> dict[str, Any]:
-        """The settings as JSON-ready values."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-class RecedingSpec(Spec):
-    """``[planner.rhc]`` in a scenario's schema: checked by :class:`RecedingSettings`."""
-
-    def describe(self) -> str:
-        """What it accepts."""
-        return "the [planner.rhc] table (docs/trajopt.md, Receding horizon)"
-
-    def check(self, value: Any, name: str, context: Context | None = None) -> Any:
-        """``value`` if :meth:`RecedingSettings.from_table` accepts it."""
-        RecedingSettings.from_table(value)
-        return value
 
 
 @dataclass(frozen=True)

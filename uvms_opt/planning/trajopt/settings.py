@@ -12,23 +12,21 @@ scenario file holds the same keys (docs/trajopt.md).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ...exceptions import ParameterError
-from ...schema import Context, Spec
 from ..limits.velocity import DEFAULT_V_MAX
 from .clearance import DEFAULT_CLEARANCE_MARGIN
+from .table import TableSettings
 
 __all__ = [
     "BACKENDS",
     "DEFAULT_A_MAX",
     "HESSIANS",
     "WARM_STARTS",
-    "SettingsSpec",
     "TrajoptSettings",
     "resolve_backend",
 ]
@@ -88,7 +86,7 @@ _RANGES: dict[str, tuple[float, float, bool, str]] = {
 
 
 @dataclass(frozen=True)
-class TrajoptSettings:
+class TrajoptSettings(TableSettings):
     """How the whole-path trajectory optimization transcribes and solves (docs/trajopt.md).
 
     Attributes
@@ -147,6 +145,8 @@ class TrajoptSettings:
         period) beyond which it is ``degraded`` even from an optimal SQP
         [m], [deg]: between the points the spline is not constrained.
     """
+
+    TABLE = _FIELD
 
     knot_spacing: float = 0.5
     ee_position_tolerance: float = 2e-4
@@ -231,33 +231,3 @@ class TrajoptSettings:
         """A copy with ``changes`` (checked again)."""
         return replace(self, **changes)
 
-    @classmethod
-    def from_table(cls, raw: Mapping[str, Any] | None) -> TrajoptSettings:
-        """The settings of a ``[planner.trajopt]`` table (absent keys: the defaults)."""
-        raw = {} if raw is None else raw
-        if not isinstance(raw, Mapping):
-            raise ParameterError(_FIELD, f"expected a table, got {raw!r}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ParameterError(
-                f"{_FIELD}.{unknown[0]}", f"unknown key; expected one of {sorted(known)}"
-            )
-        return cls(**dict(raw))
-
-    def to_record(self) -> dict[str, Any]:
-        """The settings as JSON-ready values."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-class SettingsSpec(Spec):
-    """``[planner.trajopt]`` in a scenario's schema: checked by :class:`TrajoptSettings`."""
-
-    def describe(self) -> str:
-        """What it accepts."""
-        return "the [planner.trajopt] table (docs/trajopt.md)"
-
-    def check(self, value: Any, name: str, context: Context | None = None) -> Any:
-        """``value`` if :meth:`TrajoptSettings.from_table` accepts it."""
-        TrajoptSettings.from_table(value)
-        return value
