@@ -307,15 +307,22 @@ def cached_plan(model: UVMSModel, config: PlannerConfig, xi0: np.ndarray,
     return copy.deepcopy(kept)
 
 
+def kept_offline_plan(planner: KinematicPlanner, model: UVMSModel, config: PlannerConfig,
+                      xi0: np.ndarray, duration: float | None,
+                      extra: object = None) -> OfflinePlan:  # fmt: skip
+    """:class:`OfflinePlan` of ``planner``, its plan from :func:`cached_plan` or kept there."""
+    plan = cached_plan(model, config, xi0, duration, extra=extra)
+    source = OfflinePlan(planner, xi0, duration, plan=plan)
+    if plan is None:
+        cached_plan(model, config, xi0, duration, source.plan, extra=extra)
+    return source
+
+
 def _closed_form(variant: str) -> PlannerFactory:
     def factory(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> ReferenceSource:
         config = replace(scenario.planner, variant=variant)
         planner = build_planner(model, config, xi0)
-        plan = cached_plan(model, config, xi0, scenario.duration)
-        source = OfflinePlan(planner, xi0, scenario.duration, plan=plan)
-        if plan is None:
-            cached_plan(model, config, xi0, scenario.duration, source.plan)
-        return source
+        return kept_offline_plan(planner, model, config, xi0, scenario.duration)
 
     return factory
 
@@ -378,12 +385,8 @@ def _trajopt(model: UVMSModel, scenario: Scenario, xi0: np.ndarray) -> Reference
     settings = TrajoptSettings.from_table(scenario.table.get("planner", {}).get("trajopt"))
     payload = (scenario.plant.payload_mass, scenario.plant.payload_net_weight)
     planner = build_trajopt_planner(model, scenario.planner, settings, payload, xi0)
-    key = ("trajopt", settings, payload)
-    plan = cached_plan(model, scenario.planner, xi0, scenario.duration, extra=key)
-    source = OfflinePlan(planner, xi0, scenario.duration, plan=plan)
-    if plan is None:
-        cached_plan(model, scenario.planner, xi0, scenario.duration, source.plan, extra=key)
-    return source
+    return kept_offline_plan(planner, model, scenario.planner, xi0, scenario.duration,
+                             extra=("trajopt", settings, payload))  # fmt: skip
 
 
 @PLANNERS.register("rhc")

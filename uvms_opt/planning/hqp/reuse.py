@@ -1,9 +1,10 @@
 r"""The δ̂-free solution of a step, kept across runs and reused when it is feasible.
 
-The online HQP (docs/model.md §13) plans each period from its own planned
-state (ξ_d, ζ_prev) at time t, with the controller's disturbance estimate δ̂
-in one place only when its stack is *δ̂-free* (:func:`delta_free`): the
-actuator rows :math:`l ≤ E ζ + e(δ̂) ≤ u` of
+The online HQP (docs/model.md §8, "Online steps reuse their δ̂-free
+solution") plans each period from its own planned state (ξ_d, ζ_prev) at
+time t, with the controller's disturbance estimate δ̂ in one place only when
+its stack is *δ̂-free* (:func:`delta_free`): the actuator rows
+:math:`l ≤ E ζ + e(δ̂) ≤ u` of
 :class:`~uvms_opt.planning.limits.actuator.ActuatorLimit`. Every other level
 and bound depends on (t, ξ_d, ζ_prev) alone.
 
@@ -107,8 +108,8 @@ class FreeSolutions:
     Parameters
     ----------
     size
-        How many states to keep (the most recently used); a 30 s run at 20 ms
-        visits 1501.
+        How many states to keep (past it the oldest kept goes first); a 30 s
+        run at 20 ms visits 1501.
     """
 
     def __init__(self, size: int = 20_000) -> None:
@@ -151,9 +152,9 @@ class FreeSolutions:
             return self._solve(planner, fused, k, conf, t, zeta_prev, delta_hat)
         self.hits += 1
         result = entry.result
-        a = fused._actuator
         if result.status != "optimal":
             return None
+        a = fused._actuator
         if a is None:  # no actuator rows: δ̂ enters nowhere
             return result
         _, _, _, G, h, _, widened = _forces_and_rows(
