@@ -42,8 +42,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from uvms_opt.bench import machine_info
-from uvms_opt.io import atomic_write_json, atomic_write_text
+from uvms_opt.bench import machine_info, save_record
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_SPEEDUP = 1.7
@@ -323,10 +322,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(markdown(rec))
     if args.save and not args.quick:
-        out = ROOT / "benchmarks" / "results"
-        atomic_write_json(out / "campaign.json", rec)
-        atomic_write_text(out / "campaign.md", markdown(rec))
-        print(f"wrote {out / 'campaign.json'} and campaign.md")
+        json_path, md_path = save_record(ROOT / "benchmarks" / "results", "campaign", rec,
+                                         markdown(rec))  # fmt: skip
+        print(f"wrote {json_path}, {md_path}")
     elif args.save:
         print("--quick: not saved", file=sys.stderr)
     return 0

@@ -28,9 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from uvms_opt.bench import pin_to_one_core
+from uvms_opt.bench import pin_to_one_core, save_record
 from uvms_opt.bench.timing import machine_info
-from uvms_opt.io import atomic_write_json, atomic_write_text
 from uvms_opt.planning.trajopt import RecedingSettings, TrajoptSettings, build_receding_horizon
 from uvms_opt.sim import build_method, load, metrics, nominal_model
 
@@ -251,10 +250,9 @@ def main() -> int:
         "sweep": sweep(),
     }  # fmt: skip
     if args.save:
-        out = Path(__file__).parent / "results"
-        atomic_write_json(out / "rhc.json", record)
-        atomic_write_text(out / "rhc.md", markdown(record))
-        print(f"wrote {out / 'rhc.json'}, {out / 'rhc.md'}")
+        results = Path(__file__).parent / "results"
+        json_path, md_path = save_record(results, "rhc", record, markdown(record))
+        print(f"wrote {json_path}, {md_path}")
     return 0
 
 

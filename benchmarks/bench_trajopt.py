@@ -33,9 +33,8 @@ from typing import Any
 import numpy as np
 import qpsolvers
 
-from uvms_opt.bench import pin_to_one_core
+from uvms_opt.bench import pin_to_one_core, save_record
 from uvms_opt.bench.timing import machine_info
-from uvms_opt.io import atomic_write_json, atomic_write_text
 from uvms_opt.planning.trajopt import (
     TrajoptSettings,
     build_trajopt_planner,
@@ -324,10 +323,9 @@ def main() -> int:
         "target": {"planning_time_s": TARGET_S, "aim_s": AIM_S},
     }  # fmt: skip
     if args.save:
-        out = Path(__file__).parent / "results"
-        atomic_write_json(out / "trajopt.json", record)
-        atomic_write_text(out / "trajopt.md", markdown(record))
-        print(f"wrote {out / 'trajopt.json'}, {out / 'trajopt.md'}")
+        results = Path(__file__).parent / "results"
+        json_path, md_path = save_record(results, "trajopt", record, markdown(record))
+        print(f"wrote {json_path}, {md_path}")
     return 0
 
 

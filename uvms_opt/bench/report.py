@@ -9,7 +9,18 @@ from typing import Any
 from ..io import atomic_write_json, atomic_write_text
 from .timing import Timing, machine_info
 
-__all__ = ["save_results"]
+__all__ = ["save_record", "save_results"]
+
+
+def save_record(
+    out_dir: str | Path, name: str, record: dict[str, Any], markdown: str
+) -> tuple[Path, Path]:
+    """Write ``out_dir/name.json`` and ``out_dir/name.md`` (each atomically); their paths."""
+    out = Path(out_dir)
+    paths = (out / f"{name}.json", out / f"{name}.md")
+    atomic_write_json(paths[0], record)
+    atomic_write_text(paths[1], markdown)
+    return paths
 
 
 def save_results(
