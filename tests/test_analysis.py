@@ -1,4 +1,3 @@
-import importlib.util
 import json
 import math
 from pathlib import Path
@@ -6,6 +5,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+from analysis_scripts import analysis_module
 
 from uvms_opt.analysis import (
     CURRENT_FREQUENCIES,
@@ -35,12 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _checker():
-    spec = importlib.util.spec_from_file_location(
-        "check_report_html", ROOT / "analysis" / "check_report_html.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return analysis_module("check_report_html")
 
 
 @pytest.fixture(scope="module")

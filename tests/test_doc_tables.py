@@ -1,11 +1,11 @@
 """The generated tables of docs/ equal what their docs/data files give (uvms_opt.doc_tables)."""
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
 
 import pytest
+from analysis_scripts import analysis_module
 
 from uvms_opt.doc_tables import GENERATORS, check, doc_files, find_blocks, render, update
 from uvms_opt.doc_tables.fmt import fixed, pct, pvalue, signed
@@ -16,10 +16,7 @@ EXAMPLE = "docs/data/campaign_example"
 
 
 def _command():
-    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "analysis" / "doc_tables.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.main
+    return analysis_module("doc_tables").main
 
 
 def test_every_generated_block_of_docs_equals_its_data():

@@ -18,11 +18,10 @@ Bounded to about 15 s (80 + 80 files, 30 command runs of one control period).
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
+from analysis_scripts import analysis_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -32,14 +31,7 @@ from uvms_opt.manifest import verify
 from uvms_opt.model.parameters import load_parameters
 from uvms_opt.sim import load
 
-_SPEC = importlib.util.spec_from_file_location(
-    "fuzz_files", Path(__file__).parents[1] / "analysis" / "fuzz_files.py"
-)
-assert _SPEC is not None and _SPEC.loader is not None
-fuzz = sys.modules.get("fuzz_files") or importlib.util.module_from_spec(_SPEC)
-if "fuzz_files" not in sys.modules:
-    sys.modules["fuzz_files"] = fuzz  # dataclasses look their module up
-    _SPEC.loader.exec_module(fuzz)
+fuzz = analysis_module("fuzz_files")
 
 _PARAMS = fuzz.shipped_parameters()
 _SCENARIOS = fuzz.shipped_scenarios()

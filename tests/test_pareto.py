@@ -1,28 +1,15 @@
 """analysis/pareto.py: the Pareto front, the target's verdict and the generated table."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
+from analysis_scripts import analysis_module
 
 from uvms_opt.doc_tables.pareto import render_pareto
 from uvms_opt.exceptions import ParameterError
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("pareto", ROOT / "analysis" / "pareto.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
-
 
 @pytest.fixture(scope="module")
 def pareto():
-    return _module()
+    return analysis_module("pareto")
 
 
 def test_the_front_keeps_exactly_the_non_dominated_points(pareto):

@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import copy
 import gzip
-import importlib.util
 import json
 import math
 import subprocess
 import sys
 import tomllib
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pytest
+from analysis_scripts import analysis_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -32,13 +31,7 @@ from uvms_opt.sim import load
 from uvms_opt.sim.scenario import Scenario
 from uvms_opt.sim.scenario_schema import MAX_DURATION, MAX_PERIODS
 
-_FUZZ_MODULE = importlib.util.spec_from_file_location(
-    "fuzz_files", Path(__file__).parents[1] / "analysis" / "fuzz_files.py"
-)
-assert _FUZZ_MODULE is not None and _FUZZ_MODULE.loader is not None
-fuzz = importlib.util.module_from_spec(_FUZZ_MODULE)
-sys.modules["fuzz_files"] = fuzz  # dataclasses look their module up
-_FUZZ_MODULE.loader.exec_module(fuzz)
+fuzz = analysis_module("fuzz_files")
 
 PARAMS_TEXT = resources.files("uvms_opt").joinpath("data/paper_uvms.toml").read_text("utf-8")
 LINE_TEXT = resources.files("uvms_opt").joinpath("data/scenarios/line.toml").read_text("utf-8")
