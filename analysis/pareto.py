@@ -27,6 +27,9 @@ setting with its ``[planner]`` changes, resumable in
 * ``trajopt`` at its defaults and one axis at a time away from them:
   ``coordination_weight``, ``pitch_limit_deg``, ``smoothness_weight``
   (:data:`TRAJOPT_SWEEP`);
+* ``trajopt`` at the setting chosen on training draws (``pitch_limit_deg`` 45,
+  :data:`TORQUE_BASE`) with the plan at rest at its end (``final_rest``) and the
+  joint-torque margin (``joint_torque_margin``) (:data:`TORQUE_SWEEP`);
 * ``rhc`` at its defaults when a planner of that name is registered (skipped
   with a note in the data otherwise).
 
@@ -70,6 +73,17 @@ TRAJOPT_SWEEP: tuple[tuple[str, str, tuple[float, ...]], ...] = (  # key, tag pr
     ("actuator_margin", "am", (0.2, 0.3)),  # default 0.1 [fraction of each bound]
     ("pitch_limit_deg", "pitch", (10.0, 20.0, 45.0)),  # default 30 [deg]
     ("smoothness_weight", "smooth", (0.1, 10.0)),  # default 1
+)
+TORQUE_BASE: dict[str, Any] = {"pitch_limit_deg": 45.0}  # the setting chosen on training draws
+# on TORQUE_BASE: the plan at rest at its end, then the joint-torque margin [N·m] (docs/pareto.md,
+# "The joint-torque bound in closed loop"); tag, [planner.trajopt] changes
+TORQUE_SWEEP: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("pitch45-rest", {"final_rest": True}),
+    *(
+        (f"pitch45-rest-jtm{v:g}", {"final_rest": True, "joint_torque_margin": v})
+        for v in (0.5, 0.8, 1.0, 1.1)
+    ),
+    ("pitch45-jtm1", {"joint_torque_margin": 1.0}),
 )
 HQP_TAGS = (  # tag of each stack of analysis/energy_tasks.SETTINGS, in its order
     None,
@@ -150,6 +164,12 @@ def default_settings(rhc: bool) -> tuple[list[Setting], list[str]]:
                     {"trajopt": {key: v}},
                 )
             )
+    for tag, extra in TORQUE_SWEEP:
+        changes = {**TORQUE_BASE, **extra}
+        text = ", ".join(f"{k} = {'true' if v is True else format(v, 'g')}"
+                         for k, v in changes.items())
+        out.append(Setting(f"proposed_trajopt@{tag}", "trajopt", f"trajopt, {text}",
+                           {"trajopt": changes}))
     notes = []
     if rhc:
         out.append(Setting("proposed_rhc", "rhc", "receding horizon, defaults"))

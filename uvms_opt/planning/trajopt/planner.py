@@ -152,8 +152,9 @@ class TrajoptPlanner(KinematicPlanner):
         """The transcribed problem from ξ0 over ``duration`` [s] (default: the trajectory's)."""
         xi = self.model.initial_state()[0] if xi0 is None else np.asarray(xi0, dtype=float)
         T = self.trajectory.duration if duration is None else float(duration)
+        rest = np.zeros(xi.size) if self.settings.final_rest else None
         return TrajoptProblem(self.plan_model, self.trajectory, self.settings, xi, T,
-                              self.secondary)  # fmt: skip
+                              self.secondary, final_rate=rest)  # fmt: skip
 
     def warm_start(self, problem: TrajoptProblem) -> np.ndarray:
         """The control points of the c1 plan: its samples fitted in least squares, equalities kept.

@@ -16,16 +16,18 @@ interval k. Constraints, every row scaled to be dimensionless:
 
 - at every point, nonlinear: the end-effector error e_E (§8: position,
   attitude 2 vec q) within ±tolerance; F/F_s within ``mid ± (1 − μ_a)``;
-  ζ/v_max and ζ̇/a_max within ±1;
+  the joints' F also within ``±(τ_max − joint_torque_margin)``; ζ/v_max and ζ̇/a_max within ±1;
 - at every point, linear: the joints inside their limits less a margin, |θ| ≤
   the pitch limit;
 - at every point, nonlinear: links 2 … n and the payload clear of the hull by
   ``clearance_margin`` (:mod:`.clearance`: each row the excess over it, ≥ 0,
   in units of :data:`CLEARANCE_SCALE`);
 - equalities: ξ(0) = ξ0, ξ̇(0) = 0 (the plant starts at rest), the roll φ held at φ0 (every roll
-  control point: the roll is not actuated, B⁺ drops its torque). A window of the receding
-  horizon (:mod:`.receding`) starts at ``start_time`` on the trajectory with ξ̇(0) and ξ̈(0)
-  given and predicts the effort with a disturbance wrench δ: F = B⁺(M*ζ̇ + n* − δ).
+  control point: the roll is not actuated, B⁺ drops its torque); ξ̇(T) where given
+  (``final_rate``: the offline plan with ``final_rest`` ends at rest, as the trajectories
+  do). A window of the receding horizon (:mod:`.receding`) starts at ``start_time`` on the
+  trajectory with ξ̇(0) and ξ̈(0) given and predicts the effort with a disturbance wrench
+  δ: F = B⁺(M*ζ̇ + n* − δ).
 
 :meth:`TrajoptProblem.subproblem` linearizes them at x into the sparse QP of
 one SQP iteration (:class:`QPSubproblem`), its Hessian by ``settings.hessian``:
@@ -175,6 +177,9 @@ class TrajoptProblem:
         ξ̇(0) (6+n,) the spline starts with; default zeros (the plant at rest).
     initial_acceleration
         ξ̈(0) (6+n,) as a further equality, or None (free: the offline problem).
+    final_rate
+        ξ̇(T) (6+n,) as a further equality, or None (free: a window of the
+        receding horizon; the offline plan with ``final_rest`` ends at rest).
     disturbance
         A constant generalized wrench δ (6+n,) [N, N·m] the effort is
         predicted with, F = B⁺(M*ζ̇ + n* − δ) (docs/model.md §9: δ = M*ζ̇ + n* −
@@ -193,6 +198,7 @@ class TrajoptProblem:
         start_time: float = 0.0,
         initial_rate: np.ndarray | None = None,
         initial_acceleration: np.ndarray | None = None,
+        final_rate: np.ndarray | None = None,
         disturbance: np.ndarray | None = None,
     ) -> None:
         self.model = model
@@ -206,6 +212,8 @@ class TrajoptProblem:
                                      else initial_rate, m)  # fmt: skip
         self.xi_ddot0 = (None if initial_acceleration is None
                          else _state_vector("initial_acceleration", initial_acceleration, m))
+        self.xi_dot_final = (None if final_rate is None
+                             else _state_vector("final_rate", final_rate, m))
         self.disturbance = _state_vector("disturbance", np.zeros(m) if disturbance is None
                                          else disturbance, m)  # fmt: skip
         self.spline = CubicBSpline.with_spacing(duration, settings.knot_spacing, m)
@@ -278,8 +286,22 @@ class TrajoptProblem:
                       + np.abs(self.hull.dh[0, 1:]).sum())  # fmt: skip
         # bounds of the scaled rows per point: [ee (6), effort (5+n), ζ (m), ζ̇ (m)] nonlinear,
         # [q (n), θ (1)] linear, then the clearances (nonlinear)
-        lo = np.r_[-np.ones(6), scaling.mid - (1.0 - mu), -np.ones(2 * m)]
-        hi = np.r_[np.ones(6), scaling.mid + (1.0 - mu), np.ones(2 * m)]
+        # the effort rows: mid ± (1 − μ_a), the joints' also within ±(τ_max − joint_torque_margin)
+        room = np.full(n_in, 1.0 - mu)
+        n_j = th.n_joints
+        if settings.joint_torque_margin > 0.0 and n_j:
+            half_j = scaling.half[-n_j:]
+            if np.any(settings.joint_torque_margin >= half_j):
+                from ...exceptions import ParameterError
+
+                raise ParameterError(
+                    "planner.trajopt.joint_torque_margin",
+                    f"must be below the joints' half range {float(half_j.min()):g} N·m, "
+                    f"got {settings.joint_torque_margin!r}",
+                )
+            room[-n_j:] = np.minimum(room[-n_j:], 1.0 - settings.joint_torque_margin / half_j)
+        lo = np.r_[-np.ones(6), scaling.mid - room, -np.ones(2 * m)]
+        hi = np.r_[np.ones(6), scaling.mid + room, np.ones(2 * m)]
         q_lo = np.array([j.lower + margin for j in joints])
         q_hi = np.array([j.upper - margin for j in joints])
         pitch = np.radians(settings.pitch_limit_deg)
@@ -342,6 +364,8 @@ class TrajoptProblem:
         start = [(0.0, 0, self.xi0), (0.0, 1, self.xi_dot0)]
         if self.xi_ddot0 is not None:
             start.append((0.0, 2, self.xi_ddot0))
+        if self.xi_dot_final is not None:
+            start.append((sl.duration, 1, self.xi_dot_final))
         for t, order, value in start:
             mat = sl.matrix(np.array([t]), order)
             blocks.append(mat[keep])

@@ -70,6 +70,7 @@ _RANGES: dict[str, tuple[float, float, bool, str]] = {
     "coordination_weight": (0.0, 1e9, False, "N²·s per rad²·s"),
     "smoothness_weight": (0.0, 1e9, False, "N²·s per (m/s³)²·s"),
     "actuator_margin": (0.0, 1.0, False, "fraction of each bound"),
+    "joint_torque_margin": (0.0, 10.0, False, "N·m"),
     "pitch_limit_deg": (0.0, 80.0, False, "deg"),
     "joint_margin_deg": (0.0, 45.0, False, "deg"),
     "clearance_margin": (0.0, 0.5, False, "m"),
@@ -106,6 +107,14 @@ class TrajoptSettings(TableSettings):
         Weight of ``∫‖ξ⃛‖² dt`` (the spline's jerk, constant per interval).
     actuator_margin
         μ_a ∈ [0, 1): the predicted ``B⁺τ`` within ``±(1 − μ_a)`` of each bound.
+    joint_torque_margin
+        An absolute margin on the joint motors [N·m]: the predicted joint torque
+        within ``±(τ_max − margin)`` as well (the tighter of this and μ_a rules):
+        room for what the closed loop adds to the plan's torque (docs/trajopt.md,
+        "The joint-torque margin"). It must be below each joint's half range.
+    final_rest
+        Whether the plan ends at rest, ``ξ̇(T) = 0`` (the offline plan of a whole
+        trajectory, which ends at rest; a window of the receding horizon never does).
     pitch_limit_deg
         ``|θ| ≤`` this [deg] at every collocation point.
     joint_margin_deg
@@ -155,6 +164,8 @@ class TrajoptSettings(TableSettings):
     coordination_weight: float = 100.0
     smoothness_weight: float = 1.0
     actuator_margin: float = 0.1
+    joint_torque_margin: float = 0.0
+    final_rest: bool = False
     pitch_limit_deg: float = 30.0
     joint_margin_deg: float = 5.0
     clearance_margin: float = DEFAULT_CLEARANCE_MARGIN
@@ -197,6 +208,10 @@ class TrajoptSettings(TableSettings):
                     f"{_FIELD}.{name}",
                     f"must be in {bracket}{low:g}, {high:g}{close} [{unit}], got {value!r}",
                 )
+        if not isinstance(self.final_rest, (bool, np.bool_)):
+            raise ParameterError(
+                f"{_FIELD}.final_rest", f"expected true or false, got {self.final_rest!r}"
+            )
         for name in ("v_max", "a_max"):
             vec = np.asarray(getattr(self, name), dtype=float)
             if vec.ndim != 1 or vec.size < 7 or not np.all(np.isfinite(vec)) or np.any(vec <= 0):
