@@ -194,6 +194,16 @@ def test_biased_noise_is_no_worse_than_the_measurement(model, rng, run):
     assert np.all(err[6:] <= raw[6:]), (err, raw)
 
 
+def test_noise_drawn_at_once_is_the_noise_drawn_period_by_period():
+    # the loop draws a run's noise in one call; its rows must be the successive draws
+    noise = paper_noise()
+    a, b = np.random.default_rng(7), np.random.default_rng(7)
+    one_by_one = np.array([noise.sample(a) for _ in range(50)])
+    at_once = noise.samples(b, 50)
+    np.testing.assert_array_equal(at_once, one_by_one)
+    assert a.random() == b.random()  # the generators are left in the same state
+
+
 # --------------------------------------------------------------------------- dropout
 
 

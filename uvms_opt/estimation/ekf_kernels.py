@@ -37,20 +37,35 @@ def _wrap_to_pi(a: float) -> float:
 
 @njit(cache=True)
 def _cholesky_solve(low: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """X with ``L Lᵀ X = B`` for the lower Cholesky factor L (m, m) and B (m, k)."""
+    """X with ``L Lᵀ X = B`` for the lower Cholesky factor L (m, m) and B (m, k).
+
+    Row by row over all k columns at once (contiguous, so the compiler
+    vectorizes it); each entry gets the operations of the column-by-column
+    substitutions in their order, so the same numbers.
+    """
     m, k = b.shape
     y = np.empty((m, k))
-    for c in range(k):
-        for i in range(m):
-            s = b[i, c]
-            for j in range(i):
-                s -= low[i, j] * y[j, c]
-            y[i, c] = s / low[i, i]
-        for i in range(m - 1, -1, -1):
-            s = y[i, c]
-            for j in range(i + 1, m):
-                s -= low[j, i] * y[j, c]
-            y[i, c] = s / low[i, i]
+    for i in range(m):  # L Y = B
+        row = y[i]
+        row[:] = b[i]
+        for j in range(i):
+            lij = low[i, j]
+            prev = y[j]
+            for c in range(k):
+                row[c] -= lij * prev[c]
+        d = low[i, i]
+        for c in range(k):
+            row[c] /= d
+    for i in range(m - 1, -1, -1):  # Lᵀ X = Y
+        row = y[i]
+        for j in range(i + 1, m):
+            lji = low[j, i]
+            prev = y[j]
+            for c in range(k):
+                row[c] -= lji * prev[c]
+        d = low[i, i]
+        for c in range(k):
+            row[c] /= d
     return y
 
 

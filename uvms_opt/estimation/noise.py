@@ -55,6 +55,15 @@ class MeasurementNoise:
         """One draw of the noise (6+n,) from ``rng``."""
         return self.mean + self.sigma * rng.standard_normal(self.mean.shape[0])
 
+    def samples(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """``count`` draws of the noise (count, 6+n) from ``rng``, in one call.
+
+        Row k is the draw that the (k+1)-th call of :meth:`sample` would give:
+        the generator's normals fill the array in order, and the mean and the
+        scaling act entry by entry.
+        """
+        return self.mean + self.sigma * rng.standard_normal((count, self.mean.shape[0]))
+
     def measure(self, xi: npt.ArrayLike, rng: np.random.Generator) -> np.ndarray:
         """Z = ξ + noise (6+n,)."""
         return np.asarray(xi, dtype=float) + self.sample(rng)

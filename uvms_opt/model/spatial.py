@@ -196,17 +196,22 @@ def mtv6_into(m: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True, inline="always")
 def add_congruence6(x: np.ndarray, m: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
-    """Add Xᵀ M X of (6, 6) matrices to ``out`` (:func:`congruence6`), ``work`` (6, 6) scratch."""
+    """Add Xᵀ M X to ``out`` (6, 6) for a motion transform X (:func:`motion_transform_into`).
+
+    ``work`` (6, 6) is scratch. X's lower-left block is zero, and its terms are
+    left out of the sums; the others are added in :func:`congruence6`'s order,
+    so, X and M finite, the same numbers.
+    """
     for i in range(6):
         for j in range(6):
             s = 0.0
-            for k in range(6):
+            for k in range(3 if j < 3 else 6):  # x[k, j] = 0 for k >= 3 > j
                 s += m[i, k] * x[k, j]
             work[i, j] = s
     for i in range(6):
         for j in range(6):
             s = 0.0
-            for k in range(6):
+            for k in range(3 if i < 3 else 6):  # x[k, i] = 0 for k >= 3 > i
                 s += x[k, i] * work[k, j]
             out[i, j] += s
 

@@ -102,7 +102,8 @@ class Method:
     controller, allocator
         The controller and the allocator.
     rng
-        The run's generator, past the draws of the assembly.
+        The run's generator, past the draws of the assembly. Without dropout
+        the run draws the noise of all its periods from it at its start.
     z0
         The first measurement z_0 (6+n,), drawn at the assembly (the EKF starts there).
     initial_state
@@ -212,6 +213,9 @@ class Method:
         check = interrupts.check
         times = source.time.tolist()
         nothing = np.zeros(m)  # ξ · 0 is NaN exactly when ξ holds a NaN or an inf
+        # without dropout every period k >= 1 draws its noise and nothing else: all at once,
+        # the same numbers (MeasurementNoise.samples)
+        drawn = noise.samples(rng, n - 1) if dropout == 0.0 and n > 1 else None
         for k in range(n):
             check()  # SIGINT under the command line: stop between two periods
             t = times[k]
@@ -234,8 +238,12 @@ class Method:
                 last = k  # sample k holds only the runaway state
                 break
             # --- measure: the dropout draw (k >= 1), then the noise (unless lost)
-            lost = k > 0 and dropout > 0.0 and rng.random() < dropout
-            z = None if lost else (z0 if k == 0 else noise.measure(xi, rng))
+            if k == 0:
+                z = z0
+            elif drawn is not None:
+                z = xi + drawn[k - 1]
+            else:
+                z = None if rng.random() < dropout else noise.measure(xi, rng)
             res.measurement[k] = np.nan if z is None else z
             # --- estimate, plan, control, allocate (timed)
             c0 = _time.perf_counter()
