@@ -166,10 +166,12 @@ def default_settings(rhc: bool) -> tuple[list[Setting], list[str]]:
             )
     for tag, extra in TORQUE_SWEEP:
         changes = {**TORQUE_BASE, **extra}
-        text = ", ".join(f"{k} = {'true' if v is True else format(v, 'g')}"
-                         for k, v in changes.items())
-        out.append(Setting(f"proposed_trajopt@{tag}", "trajopt", f"trajopt, {text}",
-                           {"trajopt": changes}))
+        text = ", ".join(
+            f"{k} = {'true' if v is True else format(v, 'g')}" for k, v in changes.items()
+        )
+        out.append(
+            Setting(f"proposed_trajopt@{tag}", "trajopt", f"trajopt, {text}", {"trajopt": changes})
+        )
     notes = []
     if rhc:
         out.append(Setting("proposed_rhc", "rhc", "receding horizon, defaults"))
@@ -625,6 +627,128 @@ def sweep(
     return record
 
 
+# ------------------------------------------------------------- where the torque bound goes
+PARTS = ("plan", "feedforward", "feedback", "end_effector", "idc", "fuzzy")
+"""The parts of the joint-torque demand :func:`torque_peaks` reports, in N·m (docs/pareto.md)."""
+
+
+def demand_parts(method: Any, result: Any) -> dict[str, np.ndarray]:
+    """The demand ``B⁺ u_c`` of a proposed-controller run split into its parts, (N, 5+n) each.
+
+    ``u_c = M ζ̇_d + n − M (k2 ė + k1 e) − Jᵀ f_E(e_E) − δ̂ − u_fuzzy`` at the estimated
+    state (the nominal model without the payload, still water: law (20) with the
+    end-effector term, IDC and the fuzzy term): ``feedforward`` the first two terms,
+    ``feedback`` the joint-space one, ``end_effector``, ``idc`` (−δ̂), ``fuzzy``
+    (−u_fuzzy). ``plan`` is not a part of the sum: it is the plan's predicted
+    ``B⁺(M*ζ̇_d + n*)`` on the planned state with the payload the plan declares (the
+    trajopt planner's model; the scenario's payload for the other planners), what a
+    bound in the plan can hold. ``residual``: u_c less the sum of the parts (≈ 0).
+    """
+    from uvms_opt.model.uvms import UVMSModel
+
+    model, ctrl = method.model, method.controller
+    gains = ctrl.gains
+    plan = method.source.offline_plan()
+    b_pinv = model.thrusters.B_pinv
+    payload = (method.scenario.plant.payload_mass, method.scenario.plant.payload_net_weight)
+    plan_model = getattr(method.source.planner, "plan_model", None) or UVMSModel(
+        model.params.with_payload(*payload), model.options
+    )
+    n = result.time.shape[0]
+    out = {k: np.zeros((n, b_pinv.shape[0])) for k in (*PARTS, "residual")}
+    for k in range(n):
+        xi, zeta = result.xi_hat[k], result.zeta_hat[k]
+        M = model.mass_matrix(xi)
+        _, _, jac = model.pose_and_jacobian(xi)
+        parts = {
+            "feedforward": M @ plan.zeta_dot[k] + model.bias_forces(xi, zeta),
+            "feedback": -M @ (gains.k2 * (zeta - result.zeta_d[k]) + gains.k1 * result.e[k]),
+            "end_effector": -jac.T @ ctrl.end_effector_force(M, jac, result.e_E[k]),
+            "idc": -result.delta_hat[k],
+            "fuzzy": result.u_c[k] - result.u[k],
+        }
+        for name, v in parts.items():
+            out[name][k] = b_pinv @ v
+        out["residual"][k] = b_pinv @ (result.u_c[k] - sum(parts.values()))
+        pk = plan_model.mass_matrix(plan.xi[k]) @ plan.zeta_dot[k]
+        out["plan"][k] = b_pinv @ (pk + plan_model.bias_forces(plan.xi[k], plan.zeta[k]))
+    return out
+
+
+def torque_peaks(runs: Path, only: str | None, noise: bool) -> list[dict[str, Any]]:
+    """Each run file of a campaign re-simulated: its joint-torque demand's peak and parts there.
+
+    ``runs`` is a campaign's ``runs`` folder (:func:`uvms_opt.campaign.run_campaign`; each
+    record repeats exactly); ``only`` keeps those methods (comma-separated labels);
+    ``noise`` False re-simulates with the sensors' noise off (their offsets kept).
+    Per run: the joint, the time [s] and the demand [N·m] of the largest |τ_m| demand,
+    the parts of :func:`demand_parts` there, and the largest excess of the demand over the
+    plan's predicted torque (``demand − plan`` on that joint after the first second).
+    """
+    import copy
+
+    from uvms_opt.campaign.settings import method_of
+    from uvms_opt.io import read_json
+    from uvms_opt.sim import build_method
+    from uvms_opt.sim.compare import parse_method
+    from uvms_opt.sim.scenario import Scenario
+
+    keep = None if only is None else {s.strip() for s in only.split(",") if s.strip()}
+    out = []
+    for path in sorted(Path(runs).glob("*.json")):
+        record = read_json(path, "run")
+        if keep is not None and record["method"] not in keep:
+            continue
+        table = copy.deepcopy(record["scenario"])
+        if not noise:
+            sensors = table.setdefault("sensors", {})
+            for key in ("position_sigma", "attitude_sigma_deg", "joint_sigma_deg"):
+                sensors[key] = 0.0
+        controller, planner, allocator = parse_method(method_of(record["method"]))
+        method = build_method(Scenario.from_table(table), planner, controller, allocator)
+        result = method.run()
+        parts = demand_parts(method, result)
+        n_t = result.f_demand.shape[1] - (result.xi.shape[1] - 6)
+        tau = result.f_demand[:, n_t:]
+        k, j = np.unravel_index(int(np.abs(tau).argmax()), tau.shape)
+        settled = result.time > 1.0
+        excess = (tau[:, j] - parts["plan"][:, n_t + j]) * np.sign(tau[k, j])
+        out.append({
+            "index": record["draw"]["index"], "method": record["method"],
+            "joint": f"q{j + 1}", "t": float(result.time[k]), "duration": float(result.time[-1]),
+            "demand": float(tau[k, j]),
+            **{p: float(parts[p][k, n_t + j]) for p in PARTS},
+            "residual": float(np.abs(parts["residual"]).max()),
+            "max_excess_over_plan": float(excess[settled].max()),
+        })  # fmt: skip
+    return out
+
+
+def peaks_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """:func:`torque_peaks`' rows as a Markdown table, then each method's medians."""
+    head = ["draw", "method", "joint", "t [s]", "demand", *PARTS, "max excess over plan"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [str(r["index"]), f"`{r['method']}`", r["joint"], f"{r['t']:.2f}",
+                 f"{r['demand']:+.3f}", *(f"{r[p]:+.3f}" for p in PARTS),
+                 f"{r['max_excess_over_plan']:.3f}"]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    for m in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == m]
+        late = sum(r["t"] >= 0.95 * r["duration"] for r in mine)
+        early = sum(r["t"] < 3.0 for r in mine)
+        med = {k: float(np.median([r[k] for r in mine]))
+               for k in ("demand", "plan", "max_excess_over_plan")}  # fmt: skip
+        lines.append(
+            f"\n`{m}`: {len(mine)} runs; peak in the first 3 s {early}, in the last 5 % {late}; "
+            f"median peak {med['demand']:.3f} N·m, plan there {med['plan']:.3f}, "
+            f"largest excess over the plan {med['max_excess_over_plan']:.3f} (median), "
+            f"{max(r['max_excess_over_plan'] for r in mine):.3f} (max); "
+            f"largest |residual| {max(r['residual'] for r in mine):.1e}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The command; exit 0, or 2 (bad input)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -649,8 +773,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--only", help="comma-separated labels (proposed_c2 always kept)")
     ap.add_argument("--table", type=Path, metavar="JSON", help="print the table of a data file")
+    ap.add_argument(
+        "--peaks",
+        type=Path,
+        metavar="RUNS",
+        help="re-simulate a campaign's runs folder: each run's joint-torque peak and its parts",
+    )
+    ap.add_argument("--no-noise", action="store_true", help="--peaks with the sensors' noise off")
     args = ap.parse_args(argv)
     try:
+        if args.peaks:
+            print(peaks_table(torque_peaks(args.peaks, args.only, not args.no_noise)))
+            return 0
         if args.table:
             from uvms_opt.doc_tables.pareto import render_pareto
             from uvms_opt.io import read_json

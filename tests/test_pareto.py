@@ -84,3 +84,25 @@ def test_the_choice_prefers_held_bounds_then_tracking_then_energy(pareto):
     assert pareto.choose(entries) == "b"  # c leaves the bounds; a tracks worse than the reference
     assert pareto.choose([ref, e("a", 0.5, 1.2, 1.0), e("d", 0.7, 1.1, 0.96)]) == "d"
     assert pareto.choose([ref, e("c", 0.4, 0.8, 0.5)]) is None
+
+
+SHORT_LINE = {"trajectory": {"accel_time": 1.0, "cruise_time": 2.0, "decel_time": 1.0,
+                             "length": 0.6}}  # fmt: skip
+
+
+@pytest.mark.parametrize("planner", ["c2", "trajopt"])
+def test_the_demand_parts_sum_to_the_demand_and_the_plan_part_is_the_plans(pareto, planner):
+    import numpy as np
+
+    from uvms_opt.sim import build_method, load
+
+    method = build_method(load("line", SHORT_LINE), planner, "proposed", "pinv", warm=False)
+    result = method.run()
+    parts = pareto.demand_parts(method, result)
+    total = sum(parts[p] for p in pareto.PARTS if p != "plan")
+    np.testing.assert_allclose(total, result.f_demand, atol=1e-8)
+    assert np.abs(parts["residual"]).max() < 1e-8
+    assert np.abs(parts["feedback"]).max() > 1e-3  # the sensors' noise drives the feedback
+    if planner == "trajopt":  # the plan's own prediction, from its kernels
+        plan = method.source.offline_plan()
+        np.testing.assert_allclose(parts["plan"], plan.predicted_effort, atol=1e-6)
