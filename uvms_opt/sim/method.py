@@ -224,10 +224,11 @@ class Method:
             res.time[k] = t
             res.xi[k], res.zeta[k] = xi, zeta
             res.f_delivered[k] = plant.f_td
-            res.tau_delivered[k] = B @ plant.f_td
-            speed = math.sqrt(float(zeta @ zeta))
+            # ndarray.dot: the BLAS call of @, without the ufunc's overhead (a third of it)
+            res.tau_delivered[k] = B.dot(plant.f_td)
+            speed = math.sqrt(zeta.dot(zeta))
             if (
-                not (math.isfinite(float(xi @ nothing)) and math.isfinite(speed))
+                not (math.isfinite(xi.dot(nothing)) and math.isfinite(speed))
                 or speed > _MAX_SPEED
                 or abs(xi[4]) > _MAX_PITCH
             ):
@@ -271,7 +272,7 @@ class Method:
             res.e[k], res.e_E[k] = out.e, out.e_E
             res.u[k], res.u_c[k], res.delta_hat[k] = out.u, out.u_c, out.delta_hat
             res.f_command[k] = a.f_td
-            res.f_demand[k] = B_pinv @ out.u_c
+            res.f_demand[k] = B_pinv.dot(out.u_c)
             res.tau_applied[k] = a.tau
             res.saturated[k] = a.saturated
             res.allocation_status[k] = a.status

@@ -18,9 +18,10 @@ import numpy as np
 from numba import njit
 
 from ..model.currents import CurrentModel
-from ..model.dynamics import forward_dynamics, inverse_dynamics
-from ..model.kinematics import frame_poses
-from ..model.rotations import rotation_log
+from ..model.dynamics import _newton_euler_into, dynamics_workspace, forward_dynamics_into
+from ..model.kinematics import relative_poses_into
+from ..model.rotations import rotation_log, rzyx
+from ..model.spatial import mm3, mv3
 from ..model.uvms import UVMSModel
 from .components import ReferenceSamples
 from .result import SimulationResult
@@ -71,22 +72,36 @@ def _truth_kernel(
     rot_e = np.empty((n, 3, 3))
     pos_e = np.empty((n, 3))
     still = np.zeros(3)
+    # forward_dynamics, inverse_dynamics and frame_poses on one scratch: the same operations
+    ws = dynamics_workspace(m)
+    p_rel_r, p_rel_p, wrench, work, rot = ws[0], ws[1], ws[2], ws[3], ws[4]
+    n_rel_r, n_rel_p = np.empty_like(p_rel_r), np.empty_like(p_rel_p)
+    zeta_dot = np.empty(m)
+    force = np.empty(m)
     for k in range(n):
         x = xi[k]
         z = zeta[k]
-        zeta_dot = forward_dynamics(
+        forward_dynamics_into(
             x, z, tau_delivered[k], v_c[k], v_c_dot[k], p_rot, p_pos, p_dh, p_I_rb, p_I_a,
             p_I_total, p_restoring, p_D_quadratic, p_D_lift, p_link_hydro, p_rho, p_strips,
+            ws, zeta_dot,
         )  # fmt: skip
-        force = inverse_dynamics(
-            x, z, zeta_dot, still, still, n_rot, n_pos, n_dh, n_I_rb, n_I_a, n_restoring,
-            n_D_quadratic, n_D_lift, n_link_hydro, n_rho, n_strips,
+        relative_poses_into(x[6:], n_rot, n_pos, n_dh, n_rel_r, n_rel_p)
+        _newton_euler_into(
+            x, z, zeta_dot, still, still, n_rel_r, n_rel_p, n_I_rb, n_I_a, n_restoring,
+            n_D_quadratic, n_D_lift, n_link_hydro, n_rho, n_strips, force, wrench, work, rot,
         )  # fmt: skip
         for i in range(m):
             delta[k, i] = force[i] - tau_prev[k, i]
-        rot, pos = frame_poses(x, p_rot, p_pos, p_dh)
-        rot_e[k] = rot[-1]
-        pos_e[k] = pos[-1]
+        # {E}'s pose in {I}: frame_poses' products on the plant's relative poses at ξ_k
+        # (forward_dynamics_into left them in the scratch)
+        r_e = rzyx(x[3], x[4], x[5])
+        p_e = x[:3].copy()
+        for j in range(p_rel_r.shape[0]):
+            p_e = p_e + mv3(r_e, p_rel_p[j])
+            r_e = mm3(r_e, p_rel_r[j])
+        rot_e[k] = r_e
+        pos_e[k] = p_e
     return delta, rot_e, pos_e
 
 
