@@ -21,7 +21,12 @@ from ..model.dynamics import (
     dynamics_workspace,
     forward_dynamics_into,
 )
-from ..model.kinematics import relative_poses, relative_poses_into, state_transform_inverse
+from ..model.kinematics import (
+    relative_poses,
+    relative_poses_into,
+    state_transform_inverse,
+    state_transform_inverse_into,
+)
 
 __all__: list[str] = []
 
@@ -88,9 +93,11 @@ def _derivative(
     strips: int,
 ) -> np.ndarray:
     """f(X, τ) (N,): ξ̇ = J_ξ^{-1} ζ, ζ̇ by the forward dynamics, ḋ = 0."""
+    m = tau.shape[0]
     return _derivative_ws(
         x, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total, restoring,
-        D_quadratic, D_lift, link_hydro, rho, strips, dynamics_workspace(tau.shape[0]),
+        D_quadratic, D_lift, link_hydro, rho, strips, dynamics_workspace(m), np.eye(m),
+        np.empty(m),
     )  # fmt: skip
 
 
@@ -112,17 +119,25 @@ def _derivative_ws(
     rho: float,
     strips: int,
     ws: tuple[np.ndarray, ...],
+    j_inv: np.ndarray,
+    force: np.ndarray,
 ) -> np.ndarray:
-    """:func:`_derivative` on the forward dynamics' scratch ``ws`` (:func:`dynamics_workspace`)."""
+    """:func:`_derivative` on scratch.
+
+    ``ws`` is the forward dynamics' (:func:`dynamics_workspace`); ``j_inv``
+    (6+n, 6+n) holds J_ξ^{-1} outside its two rotation blocks (the identity and
+    zeros: ``np.eye`` or an earlier J_ξ^{-1}); ``force`` is (6+n,).
+    """
     m = tau.shape[0]
-    xi = x[:m].copy()
-    zeta = x[m : 2 * m].copy()
-    force = tau.copy()
+    xi = x[:m]
+    zeta = x[m : 2 * m]
+    force[:] = tau
     for i in range(channels.shape[0]):  # d on the estimated channels
         force[channels[i]] += x[2 * m + i]
     still = np.zeros(3)
     out = np.zeros(x.shape[0])
-    out[:m] = state_transform_inverse(xi) @ zeta
+    state_transform_inverse_into(xi, j_inv)
+    np.dot(j_inv, zeta, out[:m])  # the BLAS product of ``j_inv @ zeta``
     forward_dynamics_into(
         xi, zeta, force, still, still, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
         restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, out[m : 2 * m],
@@ -200,13 +215,23 @@ def _derivative_and_jacobian(
 
     # ξ̇ rows: J_ξ^{-1} on ζ, central differences in φ, θ, ψ.
     jac[:m, m : 2 * m] = j_inv
+    # (J_ξ^{-1}(ξ + h e_j) − J_ξ^{-1}(ξ − h e_j)) ζ / 2h on scratch: only the two rotation
+    # blocks of J_ξ^{-1} change with the angles, the rest stays j_inv's
+    j_plus, j_minus, diff = j_inv.copy(), j_inv.copy(), np.empty((m, m))
+    col = np.empty(m)
     for j in range(3, 6):
         xp = xi.copy()
         xm = xi.copy()
         xp[j] += _ANGLE_STEP
         xm[j] -= _ANGLE_STEP
-        col = (state_transform_inverse(xp) - state_transform_inverse(xm)) @ zeta
-        jac[:m, j] = col / (2.0 * _ANGLE_STEP)
+        state_transform_inverse_into(xp, j_plus)
+        state_transform_inverse_into(xm, j_minus)
+        for r in range(m):
+            for c in range(m):
+                diff[r, c] = j_plus[r, c] - j_minus[r, c]
+        np.dot(diff, zeta, col)
+        for r in range(m):
+            jac[r, j] = col[r] / (2.0 * _ANGLE_STEP)
 
     # ζ̇ rows: −M^{-1} ∂ID/∂[ξ; ζ] at fixed ζ̇ (forward differences), M^{-1} on d.
     rhs = np.zeros((m, n_x))  # columns ξ, ζ, then d
@@ -280,18 +305,20 @@ def _predict(
     )  # fmt: skip
     if rk4:
         h = 0.5 * dt
-        ws = dynamics_workspace(tau.shape[0])
+        m = tau.shape[0]
+        ws = dynamics_workspace(m)
+        j_inv, force = np.eye(m), np.empty(m)
         k2 = _derivative_ws(
             x + h * f, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, j_inv, force,
         )  # fmt: skip
         k3 = _derivative_ws(
             x + h * k2, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a, I_total,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
+            restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, j_inv, force,
         )  # fmt: skip
         k4 = _derivative_ws(
             x + dt * k3, tau, channels, mount_rotation, mount_position, dh, I_rb, I_a,
-            I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws,
+            I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips, ws, j_inv, force,
         )  # fmt: skip
         x_new = x + dt / 6.0 * (f + 2.0 * k2 + 2.0 * k3 + k4)
     else:

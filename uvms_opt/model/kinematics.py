@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .rotations import rzyx, tzyx, tzyx_inverse
+from .rotations import rzyx, rzyx_into, tzyx, tzyx_into, tzyx_inverse
 from .spatial import cross3, mm3, mv3
 
 __all__ = [
@@ -160,6 +160,17 @@ def state_transform_inverse(xi: np.ndarray) -> np.ndarray:
     out[:3, :3] = rzyx(xi[3], xi[4], xi[5])
     out[3:6, 3:6] = tzyx(xi[3], xi[4])
     return out
+
+
+@njit(cache=True)
+def state_transform_inverse_into(xi: np.ndarray, out: np.ndarray) -> None:
+    """:func:`state_transform_inverse` into ``out`` (6+n, 6+n), whose other entries it has.
+
+    Writes the R_B^I and T(η2) blocks only: ``out`` must hold the identity
+    outside them (and T's zeros), as after one call of :func:`state_transform_inverse`.
+    """
+    rzyx_into(xi[3], xi[4], xi[5], out[:3, :3])
+    tzyx_into(xi[3], xi[4], out[3:6, 3:6])
 
 
 @njit(cache=True)
