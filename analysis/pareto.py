@@ -675,12 +675,15 @@ def demand_parts(method: Any, result: Any) -> dict[str, np.ndarray]:
     return out
 
 
-def torque_peaks(runs: Path, only: str | None, noise: bool) -> list[dict[str, Any]]:
+def torque_peaks(
+    runs: Path, only: str | None, noise: bool = True, current: bool = True
+) -> list[dict[str, Any]]:
     """Each run file of a campaign re-simulated: its joint-torque demand's peak and parts there.
 
     ``runs`` is a campaign's ``runs`` folder (:func:`uvms_opt.campaign.run_campaign`; each
     record repeats exactly); ``only`` keeps those methods (comma-separated labels);
-    ``noise`` False re-simulates with the sensors' noise off (their offsets kept).
+    ``noise`` False re-simulates with the sensors' noise off (their offsets kept),
+    ``current`` False with the current off (``plant.current_scale`` 0).
     Per run: the joint, the time [s] and the demand [N·m] of the largest |τ_m| demand,
     the parts of :func:`demand_parts` there, and the largest excess of the demand over the
     plan's predicted torque (``demand − plan`` on that joint after the first second).
@@ -704,6 +707,8 @@ def torque_peaks(runs: Path, only: str | None, noise: bool) -> list[dict[str, An
             sensors = table.setdefault("sensors", {})
             for key in ("position_sigma", "attitude_sigma_deg", "joint_sigma_deg"):
                 sensors[key] = 0.0
+        if not current:
+            table.setdefault("plant", {})["current_scale"] = 0.0
         controller, planner, allocator = parse_method(method_of(record["method"]))
         method = build_method(Scenario.from_table(table), planner, controller, allocator)
         result = method.run()
@@ -780,10 +785,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="re-simulate a campaign's runs folder: each run's joint-torque peak and its parts",
     )
     ap.add_argument("--no-noise", action="store_true", help="--peaks with the sensors' noise off")
+    ap.add_argument("--no-current", action="store_true", help="--peaks with the current off")
     args = ap.parse_args(argv)
     try:
         if args.peaks:
-            print(peaks_table(torque_peaks(args.peaks, args.only, not args.no_noise)))
+            rows = torque_peaks(args.peaks, args.only, not args.no_noise, not args.no_current)
+            print(peaks_table(rows))
             return 0
         if args.table:
             from uvms_opt.doc_tables.pareto import render_pareto
