@@ -84,6 +84,11 @@ TORQUE_SWEEP: tuple[tuple[str, dict[str, Any]], ...] = (
         for v in (0.5, 0.8, 1.0, 1.1)
     ),
     ("pitch45-jtm1", {"joint_torque_margin": 1.0}),
+    # the chosen one with the current of (38) declared to the plan (the circle's remaining peaks)
+    (
+        "pitch45-rest-jtm1.1-current",
+        {"final_rest": True, "joint_torque_margin": 1.1, "declared_current": "paper"},
+    ),
 )
 HQP_TAGS = (  # tag of each stack of analysis/energy_tasks.SETTINGS, in its order
     None,
@@ -167,7 +172,8 @@ def default_settings(rhc: bool) -> tuple[list[Setting], list[str]]:
     for tag, extra in TORQUE_SWEEP:
         changes = {**TORQUE_BASE, **extra}
         text = ", ".join(
-            f"{k} = {'true' if v is True else format(v, 'g')}" for k, v in changes.items()
+            f"{k} = {'true' if v is True else v if isinstance(v, str) else format(v, 'g')}"
+            for k, v in changes.items()
         )
         out.append(
             Setting(f"proposed_trajopt@{tag}", "trajopt", f"trajopt, {text}", {"trajopt": changes})

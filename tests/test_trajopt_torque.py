@@ -1,4 +1,7 @@
-"""The joint-torque margin and the plan at rest at its end ([planner.trajopt], docs/trajopt.md).
+"""The joint-torque margin, the plan at rest at its end and the declared current.
+
+The ``[planner.trajopt]`` keys ``joint_torque_margin``, ``final_rest`` and
+``declared_current`` (docs/trajopt.md, "The joint-torque margin and the plan's end").
 
 Short horizons only (the 4 s line of 0.6 m of tests/test_trajopt.py), a few
 seconds of one core each.
@@ -39,6 +42,8 @@ def _joint_torque(planner):
         ("joint_torque_margin", "1", "planner.trajopt.joint_torque_margin: expected a number"),
         ("final_rest", "yes", "planner.trajopt.final_rest: expected true or false, got 'yes'"),
         ("final_rest", 1, "planner.trajopt.final_rest: expected true or false, got 1"),
+        ("declared_current", "ocean",
+         "planner.trajopt.declared_current: expected one of ['none', 'paper'], got 'ocean'"),
     ],
 )  # fmt: skip
 def test_bad_values_are_refused_at_load_naming_the_field(key, value, needle):
@@ -86,3 +91,21 @@ def test_final_rest_ends_the_plan_at_rest_and_the_default_does_not():
     assert rest.sqp_status == "optimal", rest.message
     np.testing.assert_allclose(rest.zeta[-1], 0.0, atol=1e-8)
     assert rest.error_position.max() <= 1e-3
+
+
+def test_a_declared_current_is_in_the_plans_predicted_effort():
+    from uvms_opt.model.currents import paper_current
+
+    planner = _planner({"declared_current": "paper"})
+    plan = planner.run()
+    assert plan.sqp_status == "optimal", plan.message
+    model, current = planner.plan_model, paper_current()
+    b_pinv = model.thrusters.B_pinv
+    for k in (0, 60, 140, plan.time.size - 1):
+        t = float(plan.time[k])
+        tau = model.inverse_dynamics(plan.xi[k], plan.zeta[k], plan.zeta_dot[k],
+                                     current.velocity(t), current.acceleration(t))  # fmt: skip
+        np.testing.assert_allclose(plan.predicted_effort[k], b_pinv @ tau, atol=1e-6)
+    # in still water the same plan's effort differs: the current is not a no-op
+    still = b_pinv @ model.inverse_dynamics(plan.xi[60], plan.zeta[60], plan.zeta_dot[60])
+    assert np.abs(still - plan.predicted_effort[60]).max() > 0.1

@@ -4,7 +4,8 @@ At a collocation point the spline gives (ξ, ξ̇, ξ̈); the kernel maps them t
 
     ζ = J_ξ(ξ) ξ̇,   ζ̇ = J_ξ(ξ) ξ̈ + J̇_ξ ξ̇,   F = B⁺ τ,   τ = M*(ξ) ζ̇ + n*(ξ, ζ)
 
-(τ by the Newton–Euler inverse dynamics of the plan's model, in still water;
+(τ by the Newton–Euler inverse dynamics of the plan's model, in the current the
+plan declares — still water by default, [v_c, v̇_c] per point;
 J̇_ξ ξ̇ by a central difference of J_ξ along ξ̇) and, for the linearization,
 the Jacobians of F, ζ and ζ̇ with respect to [ξ, ξ̇, ξ̈] (27 columns for the
 paper's arm) by central differences.
@@ -67,6 +68,7 @@ def _one(
     xi: np.ndarray,
     xd: np.ndarray,
     xdd: np.ndarray,
+    current: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
@@ -80,15 +82,14 @@ def _one(
     rho: float,
     strips: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(F (5+n,), ζ (6+n,), ζ̇ (6+n,)) at one point."""
+    """(F (5+n,), ζ (6+n,), ζ̇ (6+n,)) at one point; ``current`` [v_c, v̇_c] (6,) in NED."""
     jx = state_transform(xi)
     jp = state_transform(xi + _EPS_TIME * xd)
     jm = state_transform(xi - _EPS_TIME * xd)
     zeta = jx @ xd
     zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
-    zero = np.zeros(3)
     tau = inverse_dynamics(
-        xi, zeta, zeta_dot, zero, zero, mount_rotation, mount_position, dh, I_rb, I_a,
+        xi, zeta, zeta_dot, current[:3], current[3:], mount_rotation, mount_position, dh, I_rb, I_a,
         restoring, D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
     return b_pinv @ tau, zeta, zeta_dot
@@ -99,6 +100,7 @@ def point_values(
     xi: np.ndarray,
     xd: np.ndarray,
     xdd: np.ndarray,
+    current: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
@@ -112,14 +114,17 @@ def point_values(
     rho: float,
     strips: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """F (n_p, 5+n) [N, N·m], ζ (n_p, 6+n), ζ̇ (n_p, 6+n) at the points (ξ, ξ̇, ξ̈ each (n_p, 6+n))."""
+    """F (n_p, 5+n) [N, N·m], ζ (n_p, 6+n), ζ̇ (n_p, 6+n) at the points (ξ, ξ̇, ξ̈ each (n_p, 6+n)).
+
+    ``current`` (n_p, 6): the current's [v_c, v̇_c] in NED [m/s, m/s²] at each point.
+    """
     n_p, m = xi.shape
     f = np.empty((n_p, b_pinv.shape[0]))
     z = np.empty((n_p, m))
     zd = np.empty((n_p, m))
     for i in range(n_p):
         f[i], z[i], zd[i] = _one(
-            xi[i], xd[i], xdd[i], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+            xi[i], xd[i], xdd[i], current[i], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
             restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
     return f, z, zd
@@ -130,6 +135,7 @@ def point_values_and_jacobians(
     xi: np.ndarray,
     xd: np.ndarray,
     xdd: np.ndarray,
+    current: np.ndarray,
     free: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
@@ -150,7 +156,8 @@ def point_values_and_jacobians(
     ``free`` (6+n,) bool: the coordinates a step may move; the columns of the
     others (held by the problem's equalities at every control point, so in ξ,
     ξ̇ and ξ̈ alike) are left zero, and so are those of the vehicle's position
-    (zero by the structure: still water, depth-independent restoring forces).
+    (zero by the structure: a current uniform in space, depth-independent restoring
+    forces). ``current`` (n_p, 6) as in :func:`point_values`.
     """
     n_p, m = xi.shape
     r = b_pinv.shape[0]
@@ -164,8 +171,8 @@ def point_values_and_jacobians(
         base = np.empty((3, m))
         base[0], base[1], base[2] = xi[i], xd[i], xdd[i]
         f[i], z[i], zd[i] = _one(
-            base[0], base[1], base[2], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
-            restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+            base[0], base[1], base[2], current[i], b_pinv, mount_rotation, mount_position, dh,
+            I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
         )  # fmt: skip
         # the arm's relative poses at the point: reused by every perturbation but a joint's
         r0, p0 = relative_poses(base[0][6:], mount_rotation, mount_position, dh)
@@ -179,21 +186,23 @@ def point_values_and_jacobians(
                 minus[a, j] -= _EPS
                 if a == 0 and j >= 6:
                     fp, zp, zdp = _one(
-                        plus[0], plus[1], plus[2], b_pinv, mount_rotation, mount_position, dh,
-                        I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                        plus[0], plus[1], plus[2], current[i], b_pinv, mount_rotation,
+                        mount_position, dh, I_rb, I_a, restoring, D_quadratic, D_lift,
+                        link_hydro, rho, strips,
                     )  # fmt: skip
                     fm, zm, zdm = _one(
-                        minus[0], minus[1], minus[2], b_pinv, mount_rotation, mount_position,
-                        dh, I_rb, I_a, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
+                        minus[0], minus[1], minus[2], current[i], b_pinv, mount_rotation,
+                        mount_position, dh, I_rb, I_a, restoring, D_quadratic, D_lift,
+                        link_hydro, rho, strips,
                     )  # fmt: skip
                 else:
                     fp, zp, zdp = _one_at(
-                        plus[0], plus[1], plus[2], r0, p0, b_pinv, I_rb, I_a, restoring,
-                        D_quadratic, D_lift, link_hydro, rho, strips,
+                        plus[0], plus[1], plus[2], r0, p0, current[i], b_pinv, I_rb, I_a,
+                        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
                     )  # fmt: skip
                     fm, zm, zdm = _one_at(
-                        minus[0], minus[1], minus[2], r0, p0, b_pinv, I_rb, I_a, restoring,
-                        D_quadratic, D_lift, link_hydro, rho, strips,
+                        minus[0], minus[1], minus[2], r0, p0, current[i], b_pinv, I_rb, I_a,
+                        restoring, D_quadratic, D_lift, link_hydro, rho, strips,
                     )  # fmt: skip
                 col = a * m + j
                 df[i, :, col] = (fp - fm) / (2.0 * _EPS)
@@ -206,6 +215,7 @@ def point_values_and_jacobians(
 def _weighted(
     y: np.ndarray,
     c: np.ndarray,
+    current: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
     mount_position: np.ndarray,
@@ -221,7 +231,7 @@ def _weighted(
 ) -> float:
     """cᵀ[F; ζ; ζ̇] at y = [ξ, ξ̇, ξ̈] (3, 6+n)."""
     f, z, zd = _one(
-        y[0], y[1], y[2], b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
+        y[0], y[1], y[2], current, b_pinv, mount_rotation, mount_position, dh, I_rb, I_a,
         restoring, D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
     r, m = f.size, z.size
@@ -235,6 +245,7 @@ def _one_at(
     xdd: np.ndarray,
     rel_r: np.ndarray,
     rel_p: np.ndarray,
+    current: np.ndarray,
     b_pinv: np.ndarray,
     I_rb: np.ndarray,
     I_a: np.ndarray,
@@ -255,10 +266,9 @@ def _one_at(
     jm = state_transform(xi - _EPS_TIME * xd)
     zeta = jx @ xd
     zeta_dot = jx @ xdd + (jp - jm) @ xd / (2.0 * _EPS_TIME)
-    zero = np.zeros(3)
     tau = _newton_euler(
-        xi, zeta, zeta_dot, zero, zero, rel_r, rel_p, I_rb, I_a, restoring, D_quadratic,
-        D_lift, link_hydro, rho, strips,
+        xi, zeta, zeta_dot, current[:3], current[3:], rel_r, rel_p, I_rb, I_a, restoring,
+        D_quadratic, D_lift, link_hydro, rho, strips,
     )  # fmt: skip
     return b_pinv @ tau, zeta, zeta_dot
 
@@ -269,6 +279,7 @@ def _weighted_at(
     rel_r: np.ndarray,
     rel_p: np.ndarray,
     c: np.ndarray,
+    current: np.ndarray,
     b_pinv: np.ndarray,
     I_rb: np.ndarray,
     I_a: np.ndarray,
@@ -280,7 +291,7 @@ def _weighted_at(
     strips: int,
 ) -> float:
     """cᵀ[F; ζ; ζ̇] at y = [ξ, ξ̇, ξ̈] (3, 6+n), the relative poses given (:func:`_one_at`)."""
-    f, z, zd = _one_at(y[0], y[1], y[2], rel_r, rel_p, b_pinv, I_rb, I_a, restoring,
+    f, z, zd = _one_at(y[0], y[1], y[2], rel_r, rel_p, current, b_pinv, I_rb, I_a, restoring,
                        D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
     r, m = f.size, z.size
     return float(c[:r] @ f + c[r : r + m] @ z + c[r + m :] @ zd)
@@ -292,6 +303,7 @@ def point_hessians(
     xd: np.ndarray,
     xdd: np.ndarray,
     weights: np.ndarray,
+    current: np.ndarray,
     free: np.ndarray,
     b_pinv: np.ndarray,
     mount_rotation: np.ndarray,
@@ -311,11 +323,12 @@ def point_hessians(
     ``weights`` c (n_p, (5+n) + 2(6+n)). Forward second differences of step
     :data:`_EPS_HESSIAN` (one evaluation per pair of coordinates) on the
     blocks that are not zero by the structure of (2)–(3): the vehicle's
-    position enters none of F, ζ, ζ̇ (still water, depth-independent
+    position enters none of F, ζ, ζ̇ (a current uniform in space, depth-independent
     restoring forces), and ξ̈ enters them linearly with a coefficient of ξ
     alone (ζ̇ = J_ξ ξ̈ + J̇_ξ ξ̇, τ = M* ζ̇ + n*), so the ξ̈ rows are non-zero
     only against ξ. ``free`` (6+n,) bool as in :func:`point_values_and_jacobians`:
-    the rows and columns of the coordinates it excludes are left zero.
+    the rows and columns of the coordinates it excludes are left zero. ``current``
+    (n_p, 6) as in :func:`point_values`.
     """
     n_p, m = xi.shape
     h = _EPS_HESSIAN
@@ -355,8 +368,8 @@ def point_hessians(
             q = base[0][6:].copy()
             q[j] += h
             rq[j], pq[j] = relative_poses(q, mount_rotation, mount_position, dh)
-        s0 = _weighted_at(base, r0, p0, c, b_pinv, I_rb, I_a, restoring, D_quadratic, D_lift,
-                          link_hydro, rho, strips)  # fmt: skip
+        s0 = _weighted_at(base, r0, p0, c, current[i], b_pinv, I_rb, I_a, restoring,
+                          D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
         for a in range(n_c):
             y = base.copy()
             y[grp[a], idx[a]] += h
@@ -364,8 +377,8 @@ def point_hessians(
                 ra, pa = rq[joint[a]], pq[joint[a]]
             else:
                 ra, pa = r0, p0
-            single[a] = _weighted_at(y, ra, pa, c, b_pinv, I_rb, I_a, restoring, D_quadratic,
-                                     D_lift, link_hydro, rho, strips)  # fmt: skip
+            single[a] = _weighted_at(y, ra, pa, c, current[i], b_pinv, I_rb, I_a, restoring,
+                                     D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
         for a in range(n_c):
             for b in range(a, n_c):
                 ga, gb = grp[a], grp[b]
@@ -382,8 +395,8 @@ def point_hessians(
                     rab, pab = rq[joint[b]], pq[joint[b]]
                 else:
                     rab, pab = r0, p0
-                sab = _weighted_at(y, rab, pab, c, b_pinv, I_rb, I_a, restoring, D_quadratic,
-                                   D_lift, link_hydro, rho, strips)  # fmt: skip
+                sab = _weighted_at(y, rab, pab, c, current[i], b_pinv, I_rb, I_a, restoring,
+                                   D_quadratic, D_lift, link_hydro, rho, strips)  # fmt: skip
                 v = (sab - single[a] - single[b] + s0) / (h * h)
                 ra, rb = ga * m + idx[a], gb * m + idx[b]
                 out[i, ra, rb] = v

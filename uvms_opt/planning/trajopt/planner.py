@@ -17,6 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ...model.currents import paper_current
 from ...model.uvms import UVMSModel
 from ..config import PlannerConfig
 from ..planner import KinematicPlanner, Plan, build_planner, build_tasks, check_hull_clearance
@@ -46,7 +47,8 @@ class TrajoptPlan(Plan):
     iterations
         One :class:`~.sqp.IterationRecord` per SQP iteration.
     predicted_effort
-        F = B⁺(M*ζ̇_d + n*) of the plan's model at every sample (N, 5+n) [N, N·m].
+        F = B⁺(M*ζ̇_d + n*) of the plan's model (in the current it declares) at every
+        sample (N, 5+n) [N, N·m].
     predicted_energy
         ∫‖F‖² dt over the samples (trapezoid) [N²·s].
     warm_start_energy
@@ -129,6 +131,7 @@ class TrajoptPlanner(KinematicPlanner):
             UVMSModel(model.params.with_payload(mass, weight), model.options)
             if mass > 0.0 or weight != 0.0 else model
         )  # fmt: skip
+        self.current = paper_current() if settings.declared_current == "paper" else None
         self._warm = build_planner(model, config, xi0)
         self.last_result: SQPResult | None = None
         self._plan: TrajoptPlan | None = None
@@ -154,7 +157,7 @@ class TrajoptPlanner(KinematicPlanner):
         T = self.trajectory.duration if duration is None else float(duration)
         rest = np.zeros(xi.size) if self.settings.final_rest else None
         return TrajoptProblem(self.plan_model, self.trajectory, self.settings, xi, T,
-                              self.secondary, final_rate=rest)  # fmt: skip
+                              self.secondary, final_rate=rest, current=self.current)  # fmt: skip
 
     def warm_start(self, problem: TrajoptProblem) -> np.ndarray:
         """The control points of the c1 plan: its samples fitted in least squares, equalities kept.
@@ -203,8 +206,11 @@ class TrajoptPlanner(KinematicPlanner):
         t = np.arange(n) * self.dt
         c = result.x.reshape(sl.n_points, sl.size)
         xi, xd, xdd = (sl.evaluate(c, t, order) for order in (0, 1, 2))
+        current = np.zeros((n, 6))
+        if self.current is not None:
+            current = np.ascontiguousarray(np.concatenate(self.current.samples(t), axis=1))
         f, zeta, zeta_dot = point_values(
-            xi, xd, xdd, np.ascontiguousarray(self.plan_model.thrusters.B_pinv),
+            xi, xd, xdd, current, np.ascontiguousarray(self.plan_model.thrusters.B_pinv),
             *dynamics_arrays(self.plan_model),
         )  # fmt: skip
         p_e, p_ref = np.zeros((n, 3)), np.zeros((n, 3))

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ...model.currents import CurrentModel
 from ...model.uvms import UVMSModel
 from ..tasks.coordination import CoordinationTask
 from ..tasks.step import actuator_scaling
@@ -180,6 +181,9 @@ class TrajoptProblem:
     final_rate
         ξ̇(T) (6+n,) as a further equality, or None (free: a window of the
         receding horizon; the offline plan with ``final_rest`` ends at rest).
+    current
+        The current the effort is predicted in (:class:`~uvms_opt.model.currents.CurrentModel`,
+        sampled at the points on the trajectory's time), or None: still water.
     disturbance
         A constant generalized wrench δ (6+n,) [N, N·m] the effort is
         predicted with, F = B⁺(M*ζ̇ + n* − δ) (docs/model.md §9: δ = M*ζ̇ + n* −
@@ -199,6 +203,7 @@ class TrajoptProblem:
         initial_rate: np.ndarray | None = None,
         initial_acceleration: np.ndarray | None = None,
         final_rate: np.ndarray | None = None,
+        current: CurrentModel | None = None,
         disturbance: np.ndarray | None = None,
     ) -> None:
         self.model = model
@@ -230,6 +235,11 @@ class TrajoptProblem:
         _, self._w1 = sl.weights(self.times, 1)
         _, self._w2 = sl.weights(self.times, 2)
         self._idx = self._k[:, None] + np.arange(4)
+        # [v_c, v̇_c] (n_p, 6) in NED at the points: the current the effort is predicted in
+        self._current = np.zeros((self.n_points, 6))
+        if current is not None:
+            v, a = current.samples(self.start_time + self.times)
+            self._current = np.ascontiguousarray(np.concatenate([v, a], axis=1))
         ref = trajectory.evaluate_many(self.start_time + self.times)
         self.ref_position = np.asarray(ref.position)
         self.ref_rotation = np.ascontiguousarray(ref.rotation)
@@ -483,8 +493,8 @@ class TrajoptProblem:
              lam[:, 6 + r : 6 + r + m] / self.v_max,
              lam[:, 6 + r + m : 6 + r + 2 * m] / self.a_max], axis=1,
         )  # fmt: skip
-        B = point_hessians(xi, xd, xdd, np.ascontiguousarray(c), self._free, self._b_pinv,
-                            *self._dyn)  # fmt: skip
+        B = point_hessians(xi, xd, xdd, np.ascontiguousarray(c), self._current, self._free,
+                           self._b_pinv, *self._dyn)  # fmt: skip
         B += 2.0 * ew[:, None, None] * np.einsum("pay,paz->pyz", df, df)
         a = self._dyn
         lam_e = np.ascontiguousarray(lam[:, :6] / self.ee_tol)
@@ -502,7 +512,7 @@ class TrajoptProblem:
     def evaluate(self, x: np.ndarray) -> Evaluation:
         """The problem's values at x (no derivatives)."""
         xi, xd, xdd = self._kinematics(x)
-        f, z, zd = point_values(xi, xd, xdd, self._b_pinv, *self._dyn)
+        f, z, zd = point_values(xi, xd, xdd, self._current, self._b_pinv, *self._dyn)
         f = f - self._disturbance_effort
         e, _ = self._ee(xi, False)
         return self._evaluation(x, xi, xd, xdd, f, z, zd, e)
@@ -551,7 +561,8 @@ class TrajoptProblem:
         s = self.settings
         rho = s.proximal_weight if proximal is None else float(proximal)
         xi, xd, xdd = self._kinematics(x)
-        f, z, zd, df, dz, dzd = point_values_and_jacobians(xi, xd, xdd, self._free, self._b_pinv,
+        f, z, zd, df, dz, dzd = point_values_and_jacobians(xi, xd, xdd, self._current,
+                                                           self._free, self._b_pinv,
                                                            *self._dyn)  # fmt: skip
         f = f - self._disturbance_effort
         e, jee = self._ee(xi, True)

@@ -718,7 +718,9 @@ class RecedingHorizon:
         tau = np.arange(n) * self.dt
         c = result.x.reshape(sl.n_points, sl.size)
         xi, xd, xdd = (sl.evaluate(c, tau, order) for order in (0, 1, 2))
-        _, zeta, zeta_dot = point_values(xi, xd, xdd, self._b_pinv, *dynamics_arrays(model))
+        still = np.zeros((n, 6))  # ζ and ζ̇ do not depend on the current
+        _, zeta, zeta_dot = point_values(xi, xd, xdd, still, self._b_pinv,
+                                         *dynamics_arrays(model))  # fmt: skip
         e_pos = e_ori = 0.0
         if np.all(np.isfinite(xi)):
             for j in range(n):

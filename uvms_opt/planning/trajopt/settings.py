@@ -24,6 +24,7 @@ from .table import TableSettings
 
 __all__ = [
     "BACKENDS",
+    "CURRENTS",
     "DEFAULT_A_MAX",
     "HESSIANS",
     "WARM_STARTS",
@@ -41,6 +42,10 @@ WARM_STARTS = ("c1_heading_held", "c1")
 """The SQP's starting plans: the c1 plan (``c1``), or the c1 plan with the heading ψ and the
 first joint q1 held at their initial values (``c1_heading_held``, the default): docs/trajopt.md,
 "Warm start", for the measurement that chose it."""
+
+CURRENTS = ("none", "paper")
+"""The currents a plan may declare: still water (``none``, the default) or the paper's current
+(38) (``paper``; docs/model.md), an assumption the paper's controller does not make."""
 
 HESSIANS = ("exact", "gauss_newton")
 """The QP's Hessian: the Lagrangian's, convexified per point (``exact``), or Gauss–Newton's
@@ -125,6 +130,11 @@ class TrajoptSettings(TableSettings):
         :data:`~.clearance.DEFAULT_CLEARANCE_MARGIN`, docs/trajopt.md).
     v_max, a_max
         Bounds on ``|ζ|`` [m/s, rad/s] and ``|ζ̇|`` [m/s², rad/s²] per coordinate (6+n,).
+    declared_current
+        The current the plan's dynamics carry (:data:`CURRENTS`): ``none``, still water,
+        or ``paper``, the current of (38), declared as the payload is (docs/trajopt.md,
+        "The joint-torque margin and the plan's end"); the receding horizon's windows
+        stay in still water (their δ̂ carries the current).
     payload_mass, payload_net_weight
         The *declared* payload at the end-effector [kg], [N] (weight less
         buoyancy, downward) that the plan's dynamics carry; None: the
@@ -166,6 +176,7 @@ class TrajoptSettings(TableSettings):
     actuator_margin: float = 0.1
     joint_torque_margin: float = 0.0
     final_rest: bool = False
+    declared_current: str = "none"
     pitch_limit_deg: float = 30.0
     joint_margin_deg: float = 5.0
     clearance_margin: float = DEFAULT_CLEARANCE_MARGIN
@@ -221,7 +232,7 @@ class TrajoptSettings(TableSettings):
                 )
             object.__setattr__(self, name, tuple(float(x) for x in vec))
         for name, accepted in (("backend", BACKENDS), ("warm_start", WARM_STARTS),
-                               ("hessian", HESSIANS)):  # fmt: skip
+                               ("hessian", HESSIANS), ("declared_current", CURRENTS)):  # fmt: skip
             if getattr(self, name) not in accepted:
                 raise ParameterError(
                     f"{_FIELD}.{name}",
