@@ -646,9 +646,10 @@ def demand_parts(method: Any, result: Any) -> dict[str, np.ndarray]:
     end-effector term, IDC and the fuzzy term): ``feedforward`` the first two terms,
     ``feedback`` the joint-space one, ``end_effector``, ``idc`` (−δ̂), ``fuzzy``
     (−u_fuzzy). ``plan`` is not a part of the sum: it is the plan's predicted
-    ``B⁺(M*ζ̇_d + n*)`` on the planned state with the payload the plan declares (the
-    trajopt planner's model; the scenario's payload for the other planners), what a
-    bound in the plan can hold. ``residual``: u_c less the sum of the parts (≈ 0).
+    ``B⁺(M*ζ̇_d + n*)`` on the planned state, what a bound in the plan can hold: a
+    trajopt plan's own ``predicted_effort`` (its declared payload and current), else
+    the scenario's payload in still water. ``residual``: u_c less the sum of the
+    parts (≈ 0).
     """
     from uvms_opt.model.uvms import UVMSModel
 
@@ -676,6 +677,11 @@ def demand_parts(method: Any, result: Any) -> dict[str, np.ndarray]:
         for name, v in parts.items():
             out[name][k] = b_pinv @ v
         out["residual"][k] = b_pinv @ (result.u_c[k] - sum(parts.values()))
+    predicted = getattr(plan, "predicted_effort", None)
+    if predicted is not None and predicted.shape == out["plan"].shape:
+        out["plan"][:] = predicted
+        return out
+    for k in range(n):
         pk = plan_model.mass_matrix(plan.xi[k]) @ plan.zeta_dot[k]
         out["plan"][k] = b_pinv @ (pk + plan_model.bias_forces(plan.xi[k], plan.zeta[k]))
     return out

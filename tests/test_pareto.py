@@ -103,6 +103,15 @@ def test_the_demand_parts_sum_to_the_demand_and_the_plan_part_is_the_plans(paret
     np.testing.assert_allclose(total, result.f_demand, atol=1e-8)
     assert np.abs(parts["residual"]).max() < 1e-8
     assert np.abs(parts["feedback"]).max() > 1e-3  # the sensors' noise drives the feedback
+    plan = method.source.offline_plan()
     if planner == "trajopt":  # the plan's own prediction, from its kernels
-        plan = method.source.offline_plan()
-        np.testing.assert_allclose(parts["plan"], plan.predicted_effort, atol=1e-6)
+        np.testing.assert_allclose(parts["plan"], plan.predicted_effort, atol=1e-9)
+    else:  # c2's on the scenario's payload in still water, here at one sample
+        from uvms_opt.model.uvms import UVMSModel
+
+        pl = method.scenario.plant
+        model = UVMSModel(method.model.params.with_payload(pl.payload_mass,
+                                                           pl.payload_net_weight))  # fmt: skip
+        k = 100
+        tau = model.inverse_dynamics(plan.xi[k], plan.zeta[k], plan.zeta_dot[k])
+        np.testing.assert_allclose(parts["plan"][k], model.thrusters.B_pinv @ tau, atol=1e-9)
