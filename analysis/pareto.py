@@ -6,6 +6,8 @@ Run (docs/pareto.md)::
         [--campaigns out/campaigns] [--data docs/data] [--figures docs/figures] \
         [--tuning docs/data/tuning/line_eval.json] [--only LABEL,LABEL]
     python analysis/pareto.py --table docs/data/pareto_line.json    # the Markdown table
+    python analysis/pareto.py --peaks DIR/pareto_line/runs [--only LABELS] [--no-noise] \
+        [--no-current]    # each run's joint-torque peak and its parts (torque_peaks)
 
 docs/pareto.md's tables are generated blocks (``<!-- generated: pareto_table
 data=docs/data/pareto_line.json -->``, :mod:`uvms_opt.doc_tables.pareto`):
@@ -28,8 +30,9 @@ setting with its ``[planner]`` changes, resumable in
   ``coordination_weight``, ``pitch_limit_deg``, ``smoothness_weight``
   (:data:`TRAJOPT_SWEEP`);
 * ``trajopt`` at the setting chosen on training draws (``pitch_limit_deg`` 45,
-  :data:`TORQUE_BASE`) with the plan at rest at its end (``final_rest``) and the
-  joint-torque margin (``joint_torque_margin``) (:data:`TORQUE_SWEEP`);
+  :data:`TORQUE_BASE`) with the plan at rest at its end (``final_rest``), the
+  joint-torque margin (``joint_torque_margin``) and the current declared
+  (``declared_current``) (:data:`TORQUE_SWEEP`);
 * ``rhc`` at its defaults when a planner of that name is registered (skipped
   with a note in the data otherwise).
 
