@@ -229,12 +229,13 @@ class HInfinityController(Controller):
         if _float_vectors(self.K_p.shape, xi, zeta, reference.xi, reference.zeta,
                           reference.zeta_dot, tau_c) and _pose_arrays(reference):  # fmt: skip
             a = self.model._a  # law (42) in one kernel: the same numbers as below
-            u, e, e_dot, e_E = _hinf_law(
+            rows, e_E = _hinf_law(
                 xi, zeta, reference.xi, reference.zeta, reference.zeta_dot,
                 reference.ee_position, reference.ee_rotation, tau_c, self.K_p, self.K_v,
                 self.K_h, a.mount_rotation, a.mount_position, a.dh, a.I_rb, a.I_a, a.I_total,
                 a.restoring, a.D_quadratic, a.D_lift, a.link_hydro, a.rho, a.strips,
             )  # fmt: skip
+            u, e, e_dot = rows  # views of the kernel's fresh array
             return ControlOutput(u_c=u, u=u, delta_hat=tau_c.copy(), u_fuzzy=np.zeros_like(u),
                                  e=e, e_dot=e_dot, e_E=e_E)  # fmt: skip
         err, M, n = tracking_terms(self.model, xi, zeta, reference)

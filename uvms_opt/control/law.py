@@ -129,15 +129,13 @@ def _proposed_law(
     link_hydro: np.ndarray,
     rho: float,
     strips: int,
-) -> tuple[
-    bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-    np.ndarray, np.ndarray, np.ndarray,
-]:  # fmt: skip
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Law (20) with the end-effector term, IDC (if ``idc``) and the fuzzy term (if ``fuzzy``).
 
     ``delta_hat`` and (``previous``) M0, ζ0, n0 are the IDC's state;
-    returns (ok, u_c, u, δ̂, u_fuzzy, e, ė, e_E, M*, n*); ok is False when e
-    holds a NaN with the fuzzy term on (the Python step raises then).
+    returns (ok, rows, e_E, M*, n*) with ``rows`` (6, 6+n) = [u_c; u; δ̂; u_fuzzy;
+    e; ė] (one array to box, not six); ok is False when e holds a NaN with the
+    fuzzy term on (the Python step raises then).
     """
     e, e_dot, e_E, jac, M, n = _errors_and_model(
         xi, zeta, xi_d, zeta_d, ee_position, ee_rotation, mount_rotation, mount_position,
@@ -158,14 +156,21 @@ def _proposed_law(
         if operational:
             f = _operational_force(M, jac, f)
         u -= jac.T @ f
+    rows = np.empty((6, m))
     if fuzzy:  # FuzzyCompensator.compensation
         gains = np.empty(m)
         if not _gains_exact(e, fuzzy_params, fuzzy_pairs, gains):
-            return False, u, u, d, u, e, e_dot, e_E, M, n
+            return False, rows, e_E, M, n
         u_fuzzy = gains * d + epsilon
     else:
         u_fuzzy = np.zeros(m)
-    return True, u - u_fuzzy, u, d, u_fuzzy, e, e_dot, e_E, M, n
+    rows[0] = u - u_fuzzy
+    rows[1] = u
+    rows[2] = d
+    rows[3] = u_fuzzy
+    rows[4] = e
+    rows[5] = e_dot
+    return True, rows, e_E, M, n
 
 
 @njit(cache=True)
@@ -193,8 +198,8 @@ def _hinf_law(
     link_hydro: np.ndarray,
     rho: float,
     strips: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Law (42): (u, e, ė, e_E) with the EKF's disturbance estimate."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Law (42) with the EKF's disturbance estimate: (rows (3, 6+n) = [u; e; ė], e_E)."""
     e, e_dot, e_E, _, M, n = _errors_and_model(
         xi, zeta, xi_d, zeta_d, ee_position, ee_rotation, mount_rotation, mount_position,
         dh, I_rb, I_a, I_total, restoring, D_quadratic, D_lift, link_hydro, rho, strips,
@@ -204,5 +209,8 @@ def _hinf_law(
     x_tilde[:m] = e
     x_tilde[m:] = e_dot
     v = zeta_dot_d - K_v * e_dot - K_p * e - K_h @ x_tilde
-    u = M @ v + n - disturbance
-    return u, e, e_dot, e_E
+    rows = np.empty((3, m))
+    rows[0] = M @ v + n - disturbance
+    rows[1] = e
+    rows[2] = e_dot
+    return rows, e_E

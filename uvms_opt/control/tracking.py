@@ -345,7 +345,7 @@ class TrackingController(Controller):
             f_params, f_pairs, f_eps = fuzzy._params, fuzzy._pairs, fuzzy._epsilon
         else:
             f_params, f_pairs, f_eps = self._no_fuzzy
-        ok, u_c, u, d, u_fuzzy, e, e_dot, e_E, M, n = _proposed_law(
+        ok, rows, e_E, M, n = _proposed_law(
             estimate.xi, estimate.zeta, reference.xi, reference.zeta, reference.zeta_dot,
             reference.ee_position, reference.ee_rotation, tau_prev, g.k1, g.k2, g.k_E,
             g.ee_scaling == "operational", idc is not None, beta, dt, d_prev,
@@ -355,6 +355,7 @@ class TrackingController(Controller):
         )  # fmt: skip
         if not ok:
             return None  # NaN in e with the fuzzy term: the Python step raises it
+        u_c, u, d, u_fuzzy, e, e_dot = rows  # views of the kernel's fresh array
         if idc is not None:
             idc.delta_hat = d
             idc._prev = (M, estimate.zeta.copy(), n)
