@@ -216,6 +216,7 @@ class Method:
         # without dropout every period k >= 1 draws its noise and nothing else: all at once,
         # the same numbers (MeasurementNoise.samples)
         drawn = noise.samples(rng, n - 1) if dropout == 0.0 and n > 1 else None
+        z: np.ndarray | None
         for k in range(n):
             check()  # SIGINT under the command line: stop between two periods
             t = times[k]
