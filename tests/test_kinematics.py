@@ -43,6 +43,18 @@ def test_state_transform_inverts(model, rng):
         )
 
 
+def test_state_transform_inverse_into_rewrites_only_its_blocks(model, rng):
+    # the EKF reuses one buffer for J_xi^-1 at successive states: each fill must equal a
+    # fresh state_transform_inverse, whatever state the buffer held before
+    from uvms_opt.model.kinematics import state_transform_inverse, state_transform_inverse_into
+
+    out = np.eye(model.n_dof)
+    for _ in range(5):
+        xi, _ = random_state(rng)
+        state_transform_inverse_into(xi, out)
+        np.testing.assert_array_equal(out, state_transform_inverse(xi))
+
+
 def test_task_jacobian_maps_to_euler_and_joint_rates(model, rng):
     xi, zeta = random_state(rng)
     js = model.task_jacobian(xi)

@@ -29,6 +29,7 @@ __all__ = [
     "relative_poses_into",
     "state_transform",
     "state_transform_inverse",
+    "state_transform_inverse_into",
     "task_jacobian",
 ]
 
