@@ -202,6 +202,10 @@ def test_noise_drawn_at_once_is_the_noise_drawn_period_by_period():
     at_once = noise.samples(b, 50)
     np.testing.assert_array_equal(at_once, one_by_one)
     assert a.random() == b.random()  # the generators are left in the same state
+    assert noise.samples(b, 0).shape == (0, 9)
+    for bad in (-1, 2.5, True, "3"):
+        with pytest.raises(ParameterError, match="count"):
+            noise.samples(b, bad)
 
 
 # --------------------------------------------------------------------------- dropout

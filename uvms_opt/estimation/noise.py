@@ -61,7 +61,14 @@ class MeasurementNoise:
         Row k is the draw that the (k+1)-th call of :meth:`sample` would give:
         the generator's normals fill the array in order, and the mean and the
         scaling act entry by entry.
+
+        Raises
+        ------
+        ParameterError
+            ``count`` not an integer ≥ 0.
         """
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
+            raise ParameterError("count", f"must be an integer >= 0, got {count!r}")
         return self.mean + self.sigma * rng.standard_normal((count, self.mean.shape[0]))
 
     def measure(self, xi: npt.ArrayLike, rng: np.random.Generator) -> np.ndarray:
