@@ -33,8 +33,9 @@ setting with its ``[planner]`` changes, resumable in
   :data:`TORQUE_BASE`) with the plan at rest at its end (``final_rest``), the
   joint-torque margin (``joint_torque_margin``) and the current declared
   (``declared_current``) (:data:`TORQUE_SWEEP`);
-* ``rhc`` at its defaults when a planner of that name is registered (skipped
-  with a note in the data otherwise).
+* ``rhc`` at its defaults and with the [planner] changes of :data:`RHC_SWEEP`
+  when a planner of that name is registered (skipped with a note in the data
+  otherwise).
 
 ``--chunk`` runs the draws in steps (0..c−1, 0..2c−1, …) and writes the data
 and the figure after each: an interrupted sweep leaves the data of the last
@@ -91,6 +92,39 @@ TORQUE_SWEEP: tuple[tuple[str, dict[str, Any]], ...] = (
     (
         "pitch45-rest-jtm1.1-current",
         {"final_rest": True, "joint_torque_margin": 1.1, "declared_current": "paper"},
+    ),
+)
+# rhc with [planner] changes (docs/pareto.md, "The receding-horizon variant"): the trajopt
+# settings that held the offline plan's torque bound, applied to its windows; tag, changes
+RHC_SWEEP: tuple[tuple[str, dict[str, dict[str, Any]]], ...] = (
+    ("pitch45", {"trajopt": {"pitch_limit_deg": 45.0}}),
+    ("pitch45-jtm1.1", {"trajopt": {"pitch_limit_deg": 45.0, "joint_torque_margin": 1.1}}),
+    (
+        "pitch45-rest-jtm1.1",
+        {"trajopt": {"pitch_limit_deg": 45.0, "final_rest": True, "joint_torque_margin": 1.1}},
+    ),
+    # and δ̂ read as a force at the end-effector (docs/receding.md, "The disturbance")
+    (
+        "pitch45-rest-jtm1.1-ee",
+        {
+            "trajopt": {"pitch_limit_deg": 45.0, "final_rest": True, "joint_torque_margin": 1.1},
+            "rhc": {"disturbance": "end_effector"},
+        },
+    ),
+    # and an update whose QP is infeasible recovered (docs/receding.md, "Statuses")
+    (
+        "pitch45-rest-jtm1.1-relax",
+        {
+            "trajopt": {"pitch_limit_deg": 45.0, "final_rest": True, "joint_torque_margin": 1.1},
+            "rhc": {"recovery": "relax"},
+        },
+    ),
+    (
+        "pitch45-rest-jtm1.1-ee-relax",
+        {
+            "trajopt": {"pitch_limit_deg": 45.0, "final_rest": True, "joint_torque_margin": 1.1},
+            "rhc": {"disturbance": "end_effector", "recovery": "relax"},
+        },
     ),
 )
 HQP_TAGS = (  # tag of each stack of analysis/energy_tasks.SETTINGS, in its order
@@ -184,6 +218,14 @@ def default_settings(rhc: bool) -> tuple[list[Setting], list[str]]:
     notes = []
     if rhc:
         out.append(Setting("proposed_rhc", "rhc", "receding horizon, defaults"))
+        for tag, changes in RHC_SWEEP:
+            text = ", ".join(
+                f"{table}.{k} = {'true' if v is True else v if isinstance(v, str) else f'{v:g}'}"
+                for table, kv in changes.items()
+                for k, v in kv.items()
+            )
+            out.append(Setting(f"proposed_rhc@{tag}", "rhc", f"receding horizon, {text}",
+                               {k: dict(v) for k, v in changes.items()}))  # fmt: skip
     else:
         notes.append("rhc: no planner 'rhc' is registered in this revision; not run")
     return out, notes

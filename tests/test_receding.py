@@ -21,6 +21,7 @@ from uvms_opt.planning.trajopt import (
     TrajoptSettings,
     build_receding_horizon,
 )
+from uvms_opt.planning.trajopt.problem import TrajoptProblem
 from uvms_opt.planning.trajopt.receding import disturbance_split
 from uvms_opt.sim import load, metrics, nominal_model, simulate
 from uvms_opt.sim.storage import save_run
@@ -136,6 +137,55 @@ def test_past_the_window_the_reference_goes_on_and_says_so():
         conf = Configuration.of(model, states[k].xi)
         assert np.linalg.norm(planner.primary.compute_error(conf, float(rh.time[k]))[:3]) < 1e-3
     np.testing.assert_array_equal(states[150].zeta_dot, 0.0)
+
+
+def test_final_rest_ends_the_window_that_reaches_the_horizon_at_rest():
+    # final_rest of [planner.trajopt] is the plan's end: the window that reaches the
+    # horizon's end (from t = 1.5 s: 2.5 s left < W + min_window, stretched to it) ends
+    # at rest; one that stops short of it (the first, [0, 2] s) keeps its end free
+    scenario, model, xi0, trajopt, _ = _horizon()
+    rest = trajopt.with_changes(final_rest=True)
+    rh = build_receding_horizon(model, scenario.planner, rest,
+                                RecedingSettings(window=2.0), xi0)  # fmt: skip
+    assert rh.window.problem.xi_dot_final is None
+    assert np.abs(rh.window.zeta[-1]).max() > 1e-3  # not at rest at 2 s, mid-path
+    for k in range(76):
+        rh.reference(k, float(rh.time[k]), np.zeros(9))
+    assert [u.window for u in rh.updates] == [2.0, 2.0, 2.0, 2.5]
+    assert [u.status for u in rh.updates] == ["ok"] * 4
+    assert rh.window.start == pytest.approx(1.5)
+    np.testing.assert_array_equal(rh.window.problem.xi_dot_final, 0.0)
+    assert rh.window.time[-1] == pytest.approx(4.0)
+    np.testing.assert_allclose(rh.window.zeta[-1], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("recovery", ["none", "relax"])
+def test_an_infeasible_first_qp_is_rejected_or_relaxed_to_the_warm_start(recovery):
+    # δ̂ asks joint 2 for 2.5 N·m more than the first window planned: from its start
+    # the update's first QP cannot keep τ_m2 within its bound. ``none`` rejects it;
+    # ``relax`` widens the rows the warm start leaves to it and says so
+    _, _, _, _, rh = _horizon(window=2.0, recovery=recovery)
+    first = rh.window
+    delta = np.zeros(9)
+    delta[7] = -2.5
+    states = [rh.reference(k, float(rh.time[k]), delta if k else np.zeros(9)) for k in range(26)]
+    u = rh.updates[1]
+    if recovery == "none":
+        assert not u.accepted and u.status == states[25].status == "infeasible"
+        assert "rows of least slack: effort tau_m2 at t = 0.00 s" in u.message
+        assert rh.window is first
+        return
+    assert u.accepted and u.status == states[25].status == "relaxed"
+    assert u.message.startswith("rhc: bounds relaxed to the warm start: effort tau_m2")
+    assert rh.window is not first and u.max_bound_violation <= 1e-3
+    problem = rh.window.problem
+    bound = TrajoptProblem(problem.model, problem.trajectory, problem.settings, problem.xi0,
+                           problem.spline.duration)  # fmt: skip
+    wider = (problem.upper > bound.upper + 1e-12) | (problem.lower < bound.lower - 1e-12)
+    n = problem.rows_per_point
+    assert not wider.reshape(-1, n)[1:, :6].any()  # the task's rows never (t = 0: lifted)
+    assert "effort tau_m2 at t = 0.00 s" in [problem.row_labels()[i] for i in np.flatnonzero(wider)]
+    assert rh.summary()["statuses"] == {"relaxed": 1}
 
 
 @pytest.mark.parametrize(

@@ -12,8 +12,10 @@ the reference is sampled from the current window's spline.
   J_ξ ξ̇ are continuous across an update; with ``continuity =
   "acceleration"`` ξ̈(0) too, and ζ̇_d = J_ξ ξ̈ + J̇_ξ ξ̇ with them. The rows
   at t = 0 that the start state fixes lose their bounds (the previous window
-  answered for them; :func:`_free_start_rows`). The end is free; a window is
-  cut at the horizon's end, and stretched to it when less than
+  answered for them; :func:`_free_start_rows`). The end is free, except
+  that with ``final_rest`` of ``[planner.trajopt]`` the window that reaches
+  the horizon's end ends at rest, ξ̇(T) = 0, as the offline plan does; a
+  window is cut at the horizon's end, and stretched to it when less than
   ``min_window`` would be left after it.
 - **The disturbance.** δ̂ (6+n,) [N, N·m] is the IDC estimate of
   δ = M*ζ̇ + n* − τ in generalized coordinates (docs/model.md §9) at the
@@ -53,6 +55,15 @@ the reference is sampled from the current window's spline.
   window, ``window_exhausted`` past its end (ξ_d, ζ_d from the warm start's
   continuation of the window, ζ̇_d = 0; :meth:`RecedingHorizon._continued`).
   Every update is an :class:`UpdateRecord` in :attr:`RecedingHorizon.updates`.
+- **Recovery** (``recovery = "relax"``; default ``"none"``, as above). An SQP
+  that met an infeasible QP after at least one step is judged on its last
+  iterate as a ``feasible`` one. An update whose *first* QP is infeasible
+  (its start, planned under an older δ̂, already asks for more than a bound,
+  or the warm start's continuation does) is solved again with the bounds of
+  the rows the warm start leaves — every row but the end-effector task's —
+  widened to the warm start's values (:func:`_relax_to`); accepted, its
+  period is ``relaxed`` (the run degraded) and its message names the rows
+  widened most.
 """
 
 from __future__ import annotations
@@ -96,6 +107,8 @@ ACCEPT = ("optimal", "feasible")
 """Which updates replace the window (module docstring)."""
 CONTINUITY = ("velocity", "acceleration")
 """What a new window keeps of the reference state at its start (module docstring)."""
+RECOVERY = ("none", "relax")
+"""What an update whose SQP meets an infeasible QP does (module docstring)."""
 
 _FIELD = "planner.rhc"
 _ROLL = 3
@@ -148,6 +161,11 @@ class RecedingSettings(TableSettings):
     continuity
         ``velocity``: a window starts at the reference's ξ and ξ̇ (ξ_d and ζ_d
         continuous); ``acceleration``: at its ξ̈ too (ζ̇_d continuous as well).
+    recovery
+        ``none``: an update whose SQP meets an infeasible QP is rejected;
+        ``relax``: its last iterate is judged as a ``feasible`` one, and one
+        whose first QP is infeasible is solved again with the bounds the warm
+        start leaves widened to it (:func:`_relax_to`; the period ``relaxed``).
     """
 
     TABLE = _FIELD
@@ -160,6 +178,7 @@ class RecedingSettings(TableSettings):
     accept: str = "feasible"
     feasibility_tolerance: float = 1e-3
     continuity: str = "velocity"
+    recovery: str = "none"
 
     def __post_init__(self) -> None:
         for name, (low, high, integer, unit) in _RANGES.items():
@@ -180,7 +199,8 @@ class RecedingSettings(TableSettings):
                 f"must be in [0.1, window = {self.window:g}] [s], got {self.min_window!r}",
             )
         for name, choices in (
-            ("disturbance", DISTURBANCE_MODELS), ("accept", ACCEPT), ("continuity", CONTINUITY)
+            ("disturbance", DISTURBANCE_MODELS), ("accept", ACCEPT), ("continuity", CONTINUITY),
+            ("recovery", RECOVERY),
         ):  # fmt: skip
             if getattr(self, name) not in choices:
                 raise ParameterError(
@@ -572,16 +592,32 @@ class RecedingHorizon:
         f_z, rest = disturbance
         model = self._window_model(f_z)
         length = self._window_length(t)
+        # the window that reaches the horizon's end ends at rest with ``final_rest``, as the plan
+        last = t + length >= self.duration - 1e-9
+        final = np.zeros_like(xi) if trajopt.final_rest and last else None
         problem = TrajoptProblem(
             model, self.trajectory, trajopt, xi, length, self.planner.secondary,
             start_time=t, initial_rate=xi_dot, initial_acceleration=xi_ddot, disturbance=rest,
+            final_rate=final,
         )  # fmt: skip
         if old is not None:
             _free_start_rows(problem)
         x0 = self.planner.warm_start(problem) if old is None else self._shifted(problem, old, t)
         result = solve_sqp(problem, x0)
+        relaxed = ""
+        if (
+            self.settings.recovery == "relax"
+            and old is not None
+            and result.status == "infeasible"
+            and len(result.iterations) <= 1
+        ):
+            relaxed = _relax_to(problem, x0)  # the first QP: from the warm start's rows
+            if relaxed:
+                result = solve_sqp(problem, x0)
         window = self._sampled(problem, result, t, model, k)
         accepted, status, message = self._judge(problem, result, window)
+        if relaxed and accepted:
+            status, message = "relaxed", f"rhc: bounds relaxed to the warm start: {relaxed}"
         bounds = _bound_violation(problem, result.evaluation.rows)
         record = UpdateRecord(
             step=k, time=t, window=length, accepted=accepted, status=status,
@@ -670,6 +706,11 @@ class RecedingHorizon:
                 normal = (B_z.T @ B_z + 1e-10 * sp.eye(B_z.shape[1])).tocsc()
                 x[n_c:] = spla.spsolve(normal, B_z.T @ rest).reshape(-1, sl.size)
                 x[n_c:, _ROLL] = self.xi0[_ROLL]  # the roll held (the fit of a constant is it)
+            if problem.xi_dot_final is not None:  # at rest at its end: the least change that is
+                A, b = problem.equalities
+                r = b - A @ x.ravel()
+                gram = (A @ A.T + 1e-12 * sp.eye(A.shape[0])).tocsc()
+                return x.ravel() + A.T @ spla.spsolve(gram, r)
             return x.ravel()
         S = sl.matrix(tau, 0)
         A, b = problem.equalities
@@ -743,7 +784,10 @@ class RecedingHorizon:
             return False, "diverged", "rhc: a non-finite window"
         if not result.optimal:
             bounds = _bound_violation(problem, result.evaluation.rows)
-            if s.accept != "feasible" or result.status == "infeasible":
+            stuck = result.status == "infeasible" and not (
+                s.recovery == "relax" and len(result.iterations) > 1
+            )  # with ``relax`` the iterate an infeasible QP stopped at is judged as the others
+            if s.accept != "feasible" or stuck:
                 return False, result.status, f"rhc: {result.status}: {result.message}"
             if not bounds <= s.feasibility_tolerance:
                 return False, result.status, (
@@ -764,6 +808,31 @@ class RecedingHorizon:
         if hull:  # within the margin between the points only: kept, the period says so
             return True, "clearance_margin", "rhc: hull clearance: " + ", ".join(hull)
         return True, "ok", result.message
+
+
+def _relax_to(problem: TrajoptProblem, x: np.ndarray, count: int = 3) -> str:
+    """Widen the bounds of the rows other than the end-effector task's that x leaves, to x's.
+
+    The QP from x then admits d = 0 in them (x keeps the equalities): an update
+    whose first QP is infeasible because its start, planned under an older δ̂,
+    already asks for more than a bound. Returns the ``count`` rows widened most
+    with their excess (scaled), or "" if none is.
+    """
+    rows = problem.evaluate(x).rows
+    n = problem.rows_per_point
+    over = np.maximum(rows - problem.upper, 0.0)
+    under = np.maximum(problem.lower - rows, 0.0)
+    over.reshape(-1, n)[:, :6] = 0.0
+    under.reshape(-1, n)[:, :6] = 0.0
+    excess = over + under
+    if not np.any(excess > 0.0):
+        return ""
+    pad = problem.settings.feasibility_tolerance
+    problem.upper = problem.upper + np.where(over > 0.0, over + pad, 0.0)
+    problem.lower = problem.lower - np.where(under > 0.0, under + pad, 0.0)
+    labels = problem.row_labels()
+    order = np.argsort(excess)[::-1][:count]
+    return ", ".join(f"{labels[i]} (by {excess[i]:.3g})" for i in order if excess[i] > 0.0)
 
 
 def _bound_violation(problem: TrajoptProblem, rows: np.ndarray) -> float:

@@ -119,7 +119,8 @@ class TrajoptSettings(TableSettings):
         "The joint-torque margin"). It must be below each joint's half range.
     final_rest
         Whether the plan ends at rest, ``ξ̇(T) = 0`` (the offline plan of a whole
-        trajectory, which ends at rest; a window of the receding horizon never does).
+        trajectory, which ends at rest; of the receding horizon's windows, those that
+        reach the horizon's end).
     pitch_limit_deg
         ``|θ| ≤`` this [deg] at every collocation point.
     joint_margin_deg
