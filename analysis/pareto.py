@@ -126,6 +126,13 @@ RHC_SWEEP: tuple[tuple[str, dict[str, dict[str, Any]]], ...] = (
             "rhc": {"disturbance": "end_effector", "recovery": "relax"},
         },
     ),
+    (
+        "pitch45-rest-jtm1.3-ee-relax",
+        {
+            "trajopt": {"pitch_limit_deg": 45.0, "final_rest": True, "joint_torque_margin": 1.3},
+            "rhc": {"disturbance": "end_effector", "recovery": "relax"},
+        },
+    ),
 )
 HQP_TAGS = (  # tag of each stack of analysis/energy_tasks.SETTINGS, in its order
     None,

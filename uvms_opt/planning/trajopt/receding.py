@@ -61,9 +61,11 @@ the reference is sampled from the current window's spline.
   (its start, planned under an older δ̂, already asks for more than a bound,
   or the warm start's continuation does) is solved again with the bounds of
   the rows the warm start leaves — every row but the end-effector task's —
-  widened to the warm start's values (:func:`_relax_to`); accepted, its
-  period is ``relaxed`` (the run degraded) and its message names the rows
-  widened most.
+  widened to the warm start's values (:func:`_relax_to`), then again from
+  that solution with the bounds back: if the second is accepted, the period
+  is ``ok`` (its message says it was recovered); else the relaxed window,
+  judged on the widened bounds, is kept if accepted, its period ``relaxed``
+  (the run degraded) and its message naming the rows widened most.
 """
 
 from __future__ import annotations
@@ -165,7 +167,9 @@ class RecedingSettings(TableSettings):
         ``none``: an update whose SQP meets an infeasible QP is rejected;
         ``relax``: its last iterate is judged as a ``feasible`` one, and one
         whose first QP is infeasible is solved again with the bounds the warm
-        start leaves widened to it (:func:`_relax_to`; the period ``relaxed``).
+        start leaves widened to it, then with the bounds back from there
+        (:meth:`RecedingHorizon._recover`; the period ``relaxed`` when only the
+        first is accepted).
     """
 
     TABLE = _FIELD
@@ -604,18 +608,18 @@ class RecedingHorizon:
             _free_start_rows(problem)
         x0 = self.planner.warm_start(problem) if old is None else self._shifted(problem, old, t)
         result = solve_sqp(problem, x0)
-        relaxed = ""
+        relaxed, judged = "", None
         if (
             self.settings.recovery == "relax"
             and old is not None
             and result.status == "infeasible"
             and len(result.iterations) <= 1
         ):
-            relaxed = _relax_to(problem, x0)  # the first QP: from the warm start's rows
-            if relaxed:
-                result = solve_sqp(problem, x0)
-        window = self._sampled(problem, result, t, model, k)
-        accepted, status, message = self._judge(problem, result, window)
+            judged, result, relaxed = self._recover(problem, x0, t, model, k)
+        if judged is None:
+            window = self._sampled(problem, result, t, model, k)
+            judged = (window, *self._judge(problem, result, window))
+        window, accepted, status, message = judged
         if relaxed and accepted:
             status, message = "relaxed", f"rhc: bounds relaxed to the warm start: {relaxed}"
         bounds = _bound_violation(problem, result.evaluation.rows)
@@ -631,6 +635,33 @@ class RecedingHorizon:
         )  # fmt: skip
         self.updates.append(record)
         return record, (window if accepted else None), window
+
+    def _recover(
+        self, problem: TrajoptProblem, x0: np.ndarray, t: float, model: UVMSModel, k: int
+    ) -> tuple[tuple[_Window, bool, str, str] | None, SQPResult, str]:
+        """An update whose first QP is infeasible, with ``recovery = "relax"`` (module docstring).
+
+        Solved with the rows the warm start leaves widened to it (:func:`_relax_to`),
+        then from that solution with the bounds back: (the judged window, its
+        acceptance, status and message) if the second is accepted (``relaxed`` ""),
+        else None with the relaxed solution and the widened rows (the problem keeps
+        the widened bounds, which the relaxed window is judged on).
+        """
+        bounds0 = (problem.lower, problem.upper)
+        relaxed = _relax_to(problem, x0)
+        result = solve_sqp(problem, x0)
+        if not relaxed or not np.all(np.isfinite(result.x)):
+            return None, result, relaxed
+        wide = (problem.lower, problem.upper)
+        problem.lower, problem.upper = bounds0
+        restored = solve_sqp(problem, result.x)
+        window = self._sampled(problem, restored, t, model, k)
+        accepted, status, message = self._judge(problem, restored, window)
+        if accepted:
+            note = f"rhc: recovered through bounds relaxed to the warm start; {message}"
+            return (window, accepted, status, note), restored, ""
+        problem.lower, problem.upper = wide
+        return None, result, relaxed
 
     def _estimate(self) -> tuple[float, np.ndarray]:
         """(f_z [N], δ_rest (6+n,)): the estimates since the last update, read by the mode.
