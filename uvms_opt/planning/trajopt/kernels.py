@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from ...model.currents import CurrentModel
 from ...model.dynamics import _newton_euler, inverse_dynamics
 from ...model.kinematics import end_effector_jacobian, frame_poses, relative_poses, state_transform
 from ...model.rotations import attitude_error
@@ -28,6 +29,7 @@ __all__ = [
     "dynamics_arrays",
     "ee_curvature",
     "ee_errors",
+    "point_currents",
     "point_hessians",
     "point_values",
     "point_values_and_jacobians",
@@ -52,6 +54,17 @@ class DynamicsArrays(NamedTuple):
     link_hydro: np.ndarray
     rho: float
     strips: int
+
+
+def point_currents(current: CurrentModel | None, times: np.ndarray) -> np.ndarray:
+    """The ``current`` argument of the point kernels: [v_c, v̇_c] (n_p, 6) in NED at ``times`` [s].
+
+    [m/s, m/s²]; zeros (still water) when ``current`` is None.
+    """
+    if current is None:
+        return np.zeros((np.shape(times)[0], 6))
+    v, a = current.samples(times)
+    return np.ascontiguousarray(np.concatenate([v, a], axis=1))
 
 
 def dynamics_arrays(model: UVMSModel) -> DynamicsArrays:

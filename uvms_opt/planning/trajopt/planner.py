@@ -23,7 +23,7 @@ from ..config import PlannerConfig
 from ..planner import KinematicPlanner, Plan, build_planner, build_tasks, check_hull_clearance
 from ..tasks import Configuration
 from .clearance import hull_clearance
-from .kernels import dynamics_arrays, point_values
+from .kernels import dynamics_arrays, point_currents, point_values
 from .problem import TrajoptProblem
 from .settings import TrajoptSettings
 from .sqp import IterationRecord, SQPResult, solve_sqp
@@ -206,11 +206,9 @@ class TrajoptPlanner(KinematicPlanner):
         t = np.arange(n) * self.dt
         c = result.x.reshape(sl.n_points, sl.size)
         xi, xd, xdd = (sl.evaluate(c, t, order) for order in (0, 1, 2))
-        current = np.zeros((n, 6))
-        if self.current is not None:
-            current = np.ascontiguousarray(np.concatenate(self.current.samples(t), axis=1))
         f, zeta, zeta_dot = point_values(
-            xi, xd, xdd, current, np.ascontiguousarray(self.plan_model.thrusters.B_pinv),
+            xi, xd, xdd, point_currents(self.current, t),
+            np.ascontiguousarray(self.plan_model.thrusters.B_pinv),
             *dynamics_arrays(self.plan_model),
         )  # fmt: skip
         p_e, p_ref = np.zeros((n, 3)), np.zeros((n, 3))

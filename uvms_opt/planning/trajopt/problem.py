@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ...exceptions import ParameterError
 from ...model.currents import CurrentModel
 from ...model.uvms import UVMSModel
 from ..tasks.coordination import CoordinationTask
@@ -55,6 +56,7 @@ from .kernels import (
     ee_curvature,
     ee_errors,
     ee_hessians,
+    point_currents,
     point_hessians,
     point_values,
     point_values_and_jacobians,
@@ -147,8 +149,6 @@ def _state_vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
     """``value`` as a finite (size,) array (a copy)."""
     out = np.asarray(value, dtype=float)
     if out.shape != (size,) or not np.all(np.isfinite(out)):
-        from ...exceptions import ParameterError
-
         raise ParameterError(name, f"expected {size} finite numbers, got shape {out.shape}")
     return out.copy()
 
@@ -236,10 +236,7 @@ class TrajoptProblem:
         _, self._w2 = sl.weights(self.times, 2)
         self._idx = self._k[:, None] + np.arange(4)
         # [v_c, v̇_c] (n_p, 6) in NED at the points: the current the effort is predicted in
-        self._current = np.zeros((self.n_points, 6))
-        if current is not None:
-            v, a = current.samples(self.start_time + self.times)
-            self._current = np.ascontiguousarray(np.concatenate([v, a], axis=1))
+        self._current = point_currents(current, self.start_time + self.times)
         ref = trajectory.evaluate_many(self.start_time + self.times)
         self.ref_position = np.asarray(ref.position)
         self.ref_rotation = np.ascontiguousarray(ref.rotation)
@@ -265,8 +262,6 @@ class TrajoptProblem:
         margin = np.radians(settings.joint_margin_deg)
         v_max, a_max = np.asarray(settings.v_max), np.asarray(settings.a_max)
         if v_max.size != m or a_max.size != m:
-            from ...exceptions import ParameterError
-
             name = "v_max" if v_max.size != m else "a_max"
             raise ParameterError(
                 f"planner.trajopt.{name}", f"expected {m} entries (6 + the model's joints)"
@@ -302,8 +297,6 @@ class TrajoptProblem:
         if settings.joint_torque_margin > 0.0 and n_j:
             half_j = scaling.half[-n_j:]
             if np.any(settings.joint_torque_margin >= half_j):
-                from ...exceptions import ParameterError
-
                 raise ParameterError(
                     "planner.trajopt.joint_torque_margin",
                     f"must be below the joints' half range {float(half_j.min()):g} N·m, "

@@ -85,7 +85,7 @@ from ..config import PlannerConfig
 from ..planner import Plan, check_hull_clearance
 from ..tasks import Configuration
 from .clearance import HullGeometry, hull_clearance
-from .kernels import dynamics_arrays, point_values
+from .kernels import dynamics_arrays, point_currents, point_values
 from .planner import TrajoptPlanner
 from .problem import TrajoptProblem
 from .settings import TrajoptSettings
@@ -790,7 +790,7 @@ class RecedingHorizon:
         tau = np.arange(n) * self.dt
         c = result.x.reshape(sl.n_points, sl.size)
         xi, xd, xdd = (sl.evaluate(c, tau, order) for order in (0, 1, 2))
-        still = np.zeros((n, 6))  # ζ and ζ̇ do not depend on the current
+        still = point_currents(None, tau)  # ζ and ζ̇ do not depend on the current
         _, zeta, zeta_dot = point_values(xi, xd, xdd, still, self._b_pinv,
                                          *dynamics_arrays(model))  # fmt: skip
         e_pos = e_ori = 0.0
